@@ -1,0 +1,1 @@
+"""spherify.controller: the singularity-aware QP velocity controller (no MuJoCo import)."""

@@ -1,0 +1,1 @@
+"""Analytic inverse kinematics (placeholder until the IK module lands)."""

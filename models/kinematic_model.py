@@ -1,0 +1,45 @@
+"""The interface shared by the kinematic models: ``fk``, ``jacobian``, ``frames``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .robots import RobotParams
+from .validation import as_config
+
+__all__ = ["KinematicModel"]
+
+
+class KinematicModel:
+    """Base of the kinematic models of a 6-DoF arm.
+
+    Every method accepts one configuration ``q`` of shape (6,) (rad) or a batch (N, 6) and
+    returns arrays with the matching leading axis.
+    """
+
+    def __init__(self, robot: RobotParams):
+        if not isinstance(robot, RobotParams):
+            raise ValueError(f"robot must be a RobotParams, got {type(robot).__name__}")
+        self.robot = robot
+
+    def _q(self, q) -> np.ndarray:
+        return as_config(q, self.robot.dof)
+
+    def frames(self, q) -> np.ndarray:
+        """Homogeneous transforms of the model's frames in its base frame, (..., k, 4, 4)."""
+        raise NotImplementedError
+
+    def fk(self, q) -> np.ndarray:
+        """Flange (tool0) pose in the model's base frame, (..., 4, 4)."""
+        return self.frames(q)[..., -1, :, :]
+
+    def jacobian(self, q) -> np.ndarray:
+        """Geometric Jacobian (..., 6, 6), rows [v (m/s); w (rad/s)], base frame."""
+        raise NotImplementedError
+
+    def tcp_jacobian(self, q) -> np.ndarray:
+        """Geometric Jacobian of the flange, rows [v; w], base frame (..., 6, 6)."""
+        return self.jacobian(q)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.robot.name})"

@@ -1,0 +1,1 @@
+"""spherify.sim: MuJoCo plant, scenarios, baselines, metrics, plots and the CLI."""

@@ -1,0 +1,1 @@
+"""Subcommands of the ``spherify`` command line (one module each)."""
