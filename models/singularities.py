@@ -33,6 +33,7 @@ __all__ = [
     "margins",
     "margin_gradients",
     "margins_with_gradients",
+    "margins_with_gradients_floats",
     "q2_margin",
     "q2_singular",
     "classify",
@@ -126,9 +127,19 @@ def margins_with_gradients(q, robot: RobotParams = UR10E, method: str = "exact")
 
 
 def _scalar_exact(q: np.ndarray, robot: RobotParams):
-    """:func:`margins_with_gradients` for one configuration, method "exact", on floats."""
+    """:func:`margins_with_gradients` for one configuration, method "exact"."""
+    values, grads = margins_with_gradients_floats(q.tolist(), robot)
+    return np.array(values), np.array(grads)
+
+
+def margins_with_gradients_floats(q: list, robot: RobotParams):
+    """Exact-method margins and gradients of one configuration as Python floats.
+
+    ``q``: six joint angles (rad), unchecked. Returns ``(values, grads)``: a list of 5 and
+    a list of 5 rows of 6, ordered as :data:`MARGIN_NAMES` (the control loop's hot path).
+    """
     a2, a3, d5 = robot.a2, robot.a3, robot.d5
-    _, q2, q3, q4, q5, _ = q.tolist()
+    _, q2, q3, q4, q5, _ = q
     q23 = q2 + q3
     q234 = q23 + q4
     s2, c2 = math.sin(q2), math.cos(q2)
@@ -140,16 +151,17 @@ def _scalar_exact(q: np.ndarray, robot: RobotParams):
     psi = math.atan2(-a3 * s3, -a2 - a3 * c3)
     m2 = (q2 + psi) % math.pi - math.pi / 2.0
     dpsi = a3 * (a3 + a2 * c3) / (a2 * a2 + a3 * a3 + 2.0 * a2 * a3 * c3)
-    values = np.array([s3, math.sin(q5), arm + d5 * s234, arm, m2])
     d2 = -a2 * s2 - a3 * s23
     d3 = -a3 * s23
     dc = d5 * c234
-    grads = np.zeros((5, 6))
-    grads[0, 2] = c3
-    grads[1, 4] = math.cos(q5)
-    grads[2, 1:4] = (d2 + dc, d3 + dc, dc)
-    grads[3, 1:3] = (d2, d3)
-    grads[4, 1:3] = (1.0, dpsi)
+    values = [s3, math.sin(q5), arm + d5 * s234, arm, m2]
+    grads = [
+        [0.0, 0.0, c3, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, math.cos(q5), 0.0],
+        [0.0, d2 + dc, d3 + dc, dc, 0.0, 0.0],
+        [0.0, d2, d3, 0.0, 0.0, 0.0],
+        [0.0, 1.0, dpsi, 0.0, 0.0, 0.0],
+    ]
     return values, grads
 
 

@@ -16,7 +16,6 @@ __all__ = ["main", "CliError"]
 #: subcommand name -> module implementing it
 COMMANDS = {
     "study": "sim.commands.study",
-    "bench-models": "sim.commands.bench_models",
 }
 
 

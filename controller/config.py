@@ -1,0 +1,131 @@
+"""Configuration of the singularity-aware controller (SI units; thresholds in deg or m)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from models.q2_curve import METHODS
+
+__all__ = ["BarrierConfig", "ControllerConfig", "TASKS", "SOLVERS"]
+
+TASKS = ("tcp", "decoupled")
+SOLVERS = ("daqp", "osqp", "proxqp", "qpsolvers")
+
+
+def _positive(name: str, value: float, allow_zero: bool = False) -> None:
+    ok = isinstance(value, (int, float)) and math.isfinite(value)
+    ok = ok and (value >= 0.0 if allow_zero else value > 0.0)
+    if not ok:
+        raise ValueError(
+            f"{name} must be a finite number {'>=' if allow_zero else '>'} 0, got {value!r}"
+        )
+
+
+@dataclass(frozen=True)
+class BarrierConfig:
+    """Which singularity distances are hard constraints, and how close they may come.
+
+    Each barrier keeps a margin on the side it starts on (``models.singularities``):
+
+    * ``elbow_deg``: |q3| (mod pi) >= this, i.e. ``|sin q3| >= sin(elbow_deg)``;
+    * ``wrist_deg``: ``|sin q5| >= sin(wrist_deg)``;
+    * ``shoulder_m``: ``|a2 c2 + a3 c23 + d5 s234| >= shoulder_m`` (structural shoulder);
+    * ``q2_model_deg``: ``|q2 - f(q3)| >= q2_model_deg`` (the paper's model set, curve by
+      ``q2_method``); ``None`` (the default) guards it only for the "decoupled" task, whose
+      Jacobian is singular there.
+
+    The defaults (4 deg, 4 deg, 0.045 m, 3 deg) sit at twice the evaluation bands of
+    DESIGN.md (2 deg, 2 deg, 0.02 m), which leaves room for the plant's tracking lag.
+    The approach toward a barrier is limited to ``min(gain * d, sqrt(2 a_b d))`` (rad/s) with
+    ``d`` the joint-space distance to the threshold and ``a_b = brake_fraction *
+    min(qdd_max)``: a braking curve, so that the acceleration bounds can always honour it.
+    """
+
+    elbow: bool = True
+    wrist: bool = True
+    shoulder: bool = True
+    q2_model: bool | None = None
+    elbow_deg: float = 4.0
+    wrist_deg: float = 4.0
+    shoulder_m: float = 0.045
+    q2_model_deg: float = 3.0
+    q2_method: str = "exact"
+    gain: float = 20.0
+    brake_fraction: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("elbow_deg", "wrist_deg", "q2_model_deg"):
+            _positive(name, getattr(self, name))
+            if getattr(self, name) >= 45.0:
+                raise ValueError(f"{name} must be below 45 deg, got {getattr(self, name)}")
+        _positive("shoulder_m", self.shoulder_m)
+        _positive("gain", self.gain)
+        if not (0.0 < self.brake_fraction <= 1.0):
+            raise ValueError(f"brake_fraction must be in (0, 1], got {self.brake_fraction!r}")
+        if self.q2_method not in METHODS:
+            raise ValueError(f"q2_method must be one of {METHODS}, got {self.q2_method!r}")
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Task, gains, limits handling, QP backend and output smoothing.
+
+    ``task``: "tcp" (track the TCP pose with its Jacobian) or "decoupled" (track the
+    decoupling point B and the orientation with the paper's block Jacobian).
+    ``kp_pos``, ``kp_rot`` (1/s): proportional gains on the pose error; ``v_max`` (m/s) and
+    ``w_max`` (rad/s) cap the commanded task twist. ``rot_weight_m`` (m): length that makes
+    1 rad of orientation error weigh like that many metres of position error.
+    ``damping``: Tikhonov weight on qd (m^2 per rad^2). ``joint_margin_deg``: distance kept
+    from the joint position limits. ``speed_scale``: fraction of the robot's qd_max used.
+    ``solver``: "daqp" (default), "osqp" (persistent workspace), "proxqp" or "qpsolvers"
+    (any solver qpsolvers knows, named by ``qpsolvers_solver``). ``smoothing``: pass the
+    command through ruckig (velocity interface, ``max_jerk`` rad/s^3) before output.
+    ``tcp_offset``: 4x4 flange -> TCP transform.
+    """
+
+    task: str = "tcp"
+    kp_pos: float = 10.0
+    kp_rot: float = 10.0
+    v_max: float = 1.5
+    w_max: float = 3.0
+    rot_weight_m: float = 0.3
+    damping: float = 1e-5
+    joint_margin_deg: float = 2.0
+    speed_scale: float = 1.0
+    barriers: BarrierConfig = field(default_factory=BarrierConfig)
+    solver: str = "daqp"
+    qpsolvers_solver: str = "daqp"
+    smoothing: bool = False
+    max_jerk: float = 1000.0
+    tcp_offset: tuple | None = None
+
+    def __post_init__(self) -> None:
+        if self.task not in TASKS:
+            raise ValueError(f"task must be one of {TASKS}, got {self.task!r}")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
+        for name in ("kp_pos", "kp_rot", "v_max", "w_max", "rot_weight_m", "max_jerk"):
+            _positive(name, getattr(self, name))
+        _positive("damping", self.damping, allow_zero=True)
+        _positive("joint_margin_deg", self.joint_margin_deg, allow_zero=True)
+        if not (0.0 < self.speed_scale <= 1.0):
+            raise ValueError(f"speed_scale must be in (0, 1], got {self.speed_scale!r}")
+        if not isinstance(self.barriers, BarrierConfig):
+            raise ValueError("barriers must be a BarrierConfig")
+        if self.tcp_offset is not None:
+            from models.validation import as_pose
+
+            T = as_pose(self.tcp_offset, name="tcp_offset")
+            object.__setattr__(self, "tcp_offset", tuple(map(tuple, T)))
+
+    @property
+    def guards_q2_model(self) -> bool:
+        """Whether the q2 = f(q3) barrier is on (default: for the decoupled task)."""
+        flag = self.barriers.q2_model
+        return self.task == "decoupled" if flag is None else bool(flag)
+
+    def tcp_offset_matrix(self) -> np.ndarray:
+        return np.eye(4) if self.tcp_offset is None else np.array(self.tcp_offset)

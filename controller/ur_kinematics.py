@@ -1,0 +1,125 @@
+"""Closed-form UR kinematics on Python floats, for the control loop's hot path.
+
+One call gives what a control step needs: the TCP pose, the TCP Jacobian, the decoupling
+point B and the paper's block Jacobian ``[[J11, 0], [J21, J22]]`` (Eq. 10), all in DH
+frame 0. The axes and origins are written out from UR's DH table (``alpha = (pi/2, 0, 0,
+pi/2, -pi/2, 0)``), which avoids the generic 4x4 chain of ``models.DHModel`` and its
+numpy overhead on (4, 4) matrices. Tests compare every output with ``models``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from models.robots import RobotParams
+
+__all__ = ["UrKinematics", "KinematicState"]
+
+
+class KinematicState:
+    """Kinematic quantities at one configuration (base frame; m, rad).
+
+    ``p`` (3,) and ``R`` (3, 3): TCP pose; ``J`` (6, 6): TCP Jacobian rows [v; w];
+    ``B`` (3,): decoupling point; ``J_dec`` (6, 6): block Jacobian of (B, orientation);
+    ``z3``: joint-4 axis (horizontal, normal to the arm plane).
+    """
+
+    __slots__ = ("p", "R", "J", "B", "J_dec", "z3")
+
+    def __init__(self, p, R, J, B, J_dec, z3):
+        self.p, self.R, self.J, self.B, self.J_dec, self.z3 = p, R, J, B, J_dec, z3
+
+
+class UrKinematics:
+    """Closed-form kinematics of a UR arm with a fixed tool offset (flange -> TCP)."""
+
+    def __init__(self, robot: RobotParams, tcp_offset: np.ndarray | None = None):
+        self.robot = robot
+        T = np.eye(4) if tcp_offset is None else np.asarray(tcp_offset, dtype=float)
+        self.tool_R = T[:3, :3].copy()
+        self.tool_p = tuple(float(v) for v in T[:3, 3])
+        self._tool_rotated = bool(np.abs(self.tool_R - np.eye(3)).max() > 0.0)
+
+    def evaluate(self, q, with_decoupled: bool = True) -> KinematicState:
+        """Kinematic quantities at ``q`` (6 joint angles, rad; a sequence or (6,) array).
+
+        ``with_decoupled=False`` skips ``J_dec`` (left ``None``) when the caller needs the
+        TCP Jacobian only.
+        """
+        r = self.robot
+        a2, a3, d1, d4, d5, d6 = r.a2, r.a3, r.d1, r.d4, r.d5, r.d6
+        q1, q2, q3, q4, q5, q6 = q.tolist() if isinstance(q, np.ndarray) else q
+        c1, s1 = math.cos(q1), math.sin(q1)
+        c2, s2 = math.cos(q2), math.sin(q2)
+        q23 = q2 + q3
+        c23, s23 = math.cos(q23), math.sin(q23)
+        q234 = q23 + q4
+        c234, s234 = math.cos(q234), math.sin(q234)
+        c5, s5 = math.cos(q5), math.sin(q5)
+        c6, s6 = math.cos(q6), math.sin(q6)
+
+        # Joint axes z0..z5 (z1 = z2 = z3 = n is the normal of the arm plane).
+        nx, ny = s1, -c1
+        z4x, z4y, z4z = c1 * s234, s1 * s234, -c234
+        x4x, x4y, x4z = c1 * c234, s1 * c234, s234
+        z5x, z5y, z5z = c5 * s1 - s5 * x4x, -c5 * c1 - s5 * x4y, -s5 * x4z
+        # Origins: p2 (elbow), p3 (wrist 1), B = p4, p5; the flange p6 = p5 + d6 z5.
+        r2 = a2 * c2
+        r3 = r2 + a3 * c23
+        p2x, p2y, p2z = r2 * c1, r2 * s1, d1 + a2 * s2
+        p3z = p2z + a3 * s23
+        bx, by = r3 * c1 + d4 * s1, r3 * s1 - d4 * c1
+        p5x, p5y, p5z = bx + d5 * z4x, by + d5 * z4y, p3z + d5 * z4z
+        # Flange axes: x6 = c6 x5 + s6 y5, y6 = -s6 x5 + c6 y5, z6 = z5; x5 = c5 x4 + s5 n,
+        # y5 = -z4.
+        x5x, x5y, x5z = c5 * x4x + s5 * nx, c5 * x4y + s5 * ny, c5 * x4z
+        x6x, x6y, x6z = c6 * x5x - s6 * z4x, c6 * x5y - s6 * z4y, c6 * x5z - s6 * z4z
+        y6x, y6y, y6z = -s6 * x5x - c6 * z4x, -s6 * x5y - c6 * z4y, -s6 * x5z - c6 * z4z
+        tx, ty, tz = self.tool_p
+        tx6 = d6 + tz  # the tool offset along z6 adds to d6
+        px = p5x + x6x * tx + y6x * ty + z5x * tx6
+        py = p5y + x6y * tx + y6y * ty + z5y * tx6
+        pz = p5z + x6z * tx + y6z * ty + z5z * tx6
+        R = np.array([[x6x, y6x, z5x], [x6y, y6y, z5y], [x6z, y6z, z5z]])
+        if self._tool_rotated:
+            R = R @ self.tool_R
+
+        # TCP Jacobian, column i = [z_{i-1} x (p - o_{i-1}); z_{i-1}]. Joints 2..4 turn about
+        # the horizontal n through p1 = (0, 0, d1), p2 and p3 (n has no z component).
+        e1, e2, e3 = pz - d1, pz - p2z, pz - p3z
+        f1 = nx * py - ny * px
+        f2 = nx * (py - p2y) - ny * (px - p2x)
+        f3 = nx * (py - r3 * s1) - ny * (px - r3 * c1)
+        dx, dy, dz = px - bx, py - by, pz - p3z
+        g4 = (z4y * dz - z4z * dy, z4z * dx - z4x * dz, z4x * dy - z4y * dx)
+        dx, dy, dz = px - p5x, py - p5y, pz - p5z
+        g5 = (z5y * dz - z5z * dy, z5z * dx - z5x * dz, z5x * dy - z5y * dx)
+        w_rows = [
+            [0.0, nx, nx, nx, z4x, z5x],
+            [0.0, ny, ny, ny, z4y, z5y],
+            [1.0, 0.0, 0.0, 0.0, z4z, z5z],
+        ]
+        J = np.array(
+            [
+                [-py, ny * e1, ny * e2, ny * e3, g4[0], g5[0]],
+                [px, -nx * e1, -nx * e2, -nx * e3, g4[1], g5[1]],
+                [0.0, f1, f2, f3, g4[2], g5[2]],
+                *w_rows,
+            ]
+        )
+        B = np.array((bx, by, p3z))
+        if not with_decoupled:
+            return KinematicState(np.array((px, py, pz)), R, J, B, None, (nx, ny, 0.0))
+        # Block Jacobian of (B, orientation): B moves with joints 1..3 only (Eq. 10).
+        h1, h2 = p3z - d1, p3z - p2z
+        J_dec = np.array(
+            [
+                [-by, ny * h1, ny * h2, 0.0, 0.0, 0.0],
+                [bx, -nx * h1, -nx * h2, 0.0, 0.0, 0.0],
+                [0.0, nx * by - ny * bx, nx * (by - p2y) - ny * (bx - p2x), 0.0, 0.0, 0.0],
+                *w_rows,
+            ]
+        )
+        return KinematicState(np.array((px, py, pz)), R, J, B, J_dec, (nx, ny, 0.0))
