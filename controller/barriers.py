@@ -75,6 +75,9 @@ class BarrierSet:
         self.names = tuple(n for n in BARRIER_NAMES if on[n])
         self._spec = [(n, _ROW[n], _COLS[n], thresholds[n], _ANGULAR.get(n)) for n in self.names]
         self.m = len(BARRIER_NAMES)  # fixed row count: QP workspaces keep their sizes
+        # The fastest approach along a margin's gradient g is sum |g_c| qd_max_c: a row whose
+        # bound exceeds it cannot be active and is left out.
+        self._v_max = robot.qd_max
         self.reset()
 
     def reset(self) -> None:
@@ -121,6 +124,8 @@ class BarrierSet:
             d = (side * m - m_min) / gn
             if d >= 0.0:
                 allowed = gn * min(gain * d, math.sqrt(2.0 * a_b * d))
+                if allowed >= sum(abs(g[c]) * self._v_max[c] for c in cols):
+                    continue  # no command within the speed limits can reach the bound
             else:
                 allowed = -gn * min(-gain * d, _ESCAPE)
             u_prev = -side * sum(g[c] * qd_prev[c] for c in cols)

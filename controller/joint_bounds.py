@@ -31,17 +31,24 @@ class JointBounds:
         self.q_hi = np.array(robot.q_max) - margin_rad
         self.two_a = np.array(robot.qdd_max)  # 2 a_p with a_p = qdd_max / 2
         self.inv_dt = 1.0 / dt
+        # Beyond this distance (rad) the position bound exceeds every joint's speed limit.
+        self.far = float((self.v_max**2 / self.two_a).max()) + float(self.v_max.max()) * dt
 
     def compute(self, q: np.ndarray, qd_prev: np.ndarray):
         """``(lo, hi)`` arrays (6,) for the next command; ``lo <= hi`` always."""
-        up = self.q_hi - q
-        down = q - self.q_lo
-        pos_hi = np.minimum(np.sqrt(self.two_a * np.maximum(up, 0.0)), up * self.inv_dt)
-        pos_lo = -np.minimum(np.sqrt(self.two_a * np.maximum(down, 0.0)), down * self.inv_dt)
         acc_lo = qd_prev - self.a_dt
         acc_hi = qd_prev + self.a_dt
-        kin_lo = np.maximum(-self.v_max, acc_lo)
-        kin_hi = np.minimum(self.v_max, acc_hi)
+        lo = np.maximum(-self.v_max, acc_lo)
+        hi = np.minimum(self.v_max, acc_hi)
+        up = self.q_hi - q
+        down = q - self.q_lo
+        if min(up.min(), down.min()) > self.far:
+            # Farther from every limit than full speed can cover while braking: no bound.
+            self._last = (-np.inf, np.inf, acc_lo, acc_hi)
+            return lo, hi
+        pos_hi = np.minimum(np.sqrt(self.two_a * np.maximum(up, 0.0)), up * self.inv_dt)
+        pos_lo = -np.minimum(np.sqrt(self.two_a * np.maximum(down, 0.0)), down * self.inv_dt)
+        kin_lo, kin_hi = lo, hi
         lo = np.maximum(kin_lo, pos_lo)
         hi = np.minimum(kin_hi, pos_hi)
         if (lo > hi).any():

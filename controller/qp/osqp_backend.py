@@ -14,13 +14,14 @@ __all__ = ["OsqpBackend"]
 class OsqpBackend(QPBackend):
     """OSQP on ``A = [I; G]`` with dense sparsity patterns kept fixed across updates.
 
-    Tolerances 1e-7 with solution polishing (an exact solve on the detected active set):
-    the solution meets the bounds to ~1e-9 before the controller's own check and clip.
+    Tolerances 1e-9 (absolute and relative): the solution meets the bounds to ~1e-8 before
+    the controller's own check and clip. (Polishing would be exact, but OSQP prints a line
+    on stdout whenever no constraint is active, i.e. on most control steps.)
     """
 
     name = "osqp"
 
-    def __init__(self, n: int, m: int, eps: float = 1e-7):
+    def __init__(self, n: int, m: int, eps: float = 1e-9):
         super().__init__(n, m)
         # Upper triangle of H, column by column (CSC order).
         self._p_rows, self._p_cols = np.array([(i, j) for j in range(n) for i in range(j + 1)]).T
@@ -70,7 +71,7 @@ class OsqpBackend(QPBackend):
                 verbose=False,
                 eps_abs=self._eps,
                 eps_rel=self._eps,
-                polishing=True,
+                polishing=False,
                 warm_starting=True,
                 max_iter=4000,
             )
