@@ -10,7 +10,7 @@ Margins (signed, zero on the singular set), all accept ``q`` of shape (6,) or (N
 * ``wrist``: ``sin q5`` (axes of joints 4 and 6 parallel), paper Eq. 18;
 * ``shoulder``: ``S = a2 c2 + a3 c23 + d5 s234`` (m), the structural shoulder singularity:
   the radial coordinate, in the arm plane, of the DH frame-5 origin (on the joint-6 axis);
-  zero when that point lies on the plane through the base axis parallel to the arm plane;
+  zero when that point lies on the plane through the base axis perpendicular to the arm plane;
 * ``shoulder_decoupled``: ``a2 c2 + a3 c23`` (m), B on the base axis: the paper's
   ``q2 = f(q3)`` set in metric form (a model singularity, Sec. 5);
 * ``q2_model``: ``q2 - f(q3)`` (rad) to the nearest branch of the paper's curve, wrapped to

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = ["as_config", "as_pose", "as_rotation"]
@@ -15,7 +17,8 @@ def as_config(q, dof: int = 6, name: str = "q") -> np.ndarray:
         raise ValueError(f"{name} must be numeric, got {type(q).__name__}") from exc
     if arr.ndim not in (1, 2) or arr.shape[-1] != dof:
         raise ValueError(f"{name} must have shape ({dof},) or (N, {dof}), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    finite = all(map(math.isfinite, arr.tolist())) if arr.ndim == 1 else np.isfinite(arr).all()
+    if not finite:
         raise ValueError(f"{name} must be finite (no NaN or inf), got {arr}")
     return arr
 

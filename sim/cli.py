@@ -16,6 +16,7 @@ __all__ = ["main", "CliError"]
 #: subcommand name -> module implementing it
 COMMANDS = {
     "study": "sim.commands.study",
+    "bench-models": "sim.commands.bench_models",
 }
 
 
