@@ -17,6 +17,7 @@ __all__ = ["main", "CliError"]
 COMMANDS = {
     "study": "sim.commands.study",
     "bench-models": "sim.commands.bench_models",
+    "paths": "sim.commands.paths",
 }
 
 

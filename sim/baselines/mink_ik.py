@@ -1,0 +1,63 @@
+"""mink ``solve_ik`` as a velocity controller: FrameTask + ConfigurationLimit + VelocityLimit."""
+
+from __future__ import annotations
+
+import mink
+import mujoco
+import numpy as np
+
+from models.mjcf import robot_mjcf
+from models.robots import RobotParams
+
+__all__ = ["MinkBaseline"]
+
+
+class MinkBaseline:
+    """mink's differential IK on our MJCF of ``robot``, with its QP solver ``solver``.
+
+    The frame task's gain is ``kp dt`` so that its error feedback equals our controller's
+    proportional gain ``kp`` (1/s); the velocity limit is the robot's ``qd_max``.
+    It tracks the MJCF's ``tcp`` site (``tcp_offset``: 4x4 flange -> TCP). ``twist``
+    feed-forward is not supported by mink's FrameTask and is ignored.
+    """
+
+    def __init__(
+        self,
+        robot: RobotParams,
+        dt: float = 0.002,
+        solver: str = "daqp",
+        kp: float = 10.0,
+        damping: float = 1e-5,
+        tcp_offset=None,
+    ):
+        self.robot, self.dt, self.solver, self.damping = robot, dt, solver, damping
+        self.name = "mink" if solver == "daqp" else f"mink-{solver}"
+        self.model = mujoco.MjModel.from_xml_string(robot_mjcf(robot, tcp=tcp_offset))
+        self.configuration = mink.Configuration(self.model)
+        self.task = mink.FrameTask(
+            "tcp", "site", position_cost=1.0, orientation_cost=1.0, gain=min(1.0, kp * dt)
+        )
+        names = [self.model.joint(i).name for i in range(self.model.njnt)]
+        speeds = {n: v for n, v in zip(names, robot.qd_max)}
+        self.limits = [mink.ConfigurationLimit(self.model), mink.VelocityLimit(self.model, speeds)]
+        self.failures = 0
+
+    def reset(self, qd0=None) -> None:
+        self.failures = 0
+
+    def step(self, q, target_pose, twist=None) -> np.ndarray:
+        """Joint velocity (6,) rad/s; zero when mink finds no solution (counted)."""
+        self.configuration.update(np.asarray(q, dtype=float))
+        self.task.set_target(mink.SE3.from_matrix(np.asarray(target_pose, dtype=float)))
+        try:
+            return mink.solve_ik(
+                self.configuration,
+                [self.task],
+                self.dt,
+                self.solver,
+                damping=self.damping,
+                limits=self.limits,
+            )
+        except mink.exceptions.NoSolutionFound:
+            self.failures += 1
+            return np.zeros(self.robot.dof)

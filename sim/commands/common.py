@@ -1,0 +1,61 @@
+"""Arguments and output helpers shared by the evaluation subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from models.robots import ROBOTS, UR10E
+from sim.cli import CliError
+
+__all__ = ["add_robot", "add_output", "output_dir", "write_json", "fmt"]
+
+
+def add_robot(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--robot", choices=sorted(ROBOTS), default=UR10E.name, help="built-in robot model"
+    )
+
+
+def add_output(parser: argparse.ArgumentParser, default: str) -> None:
+    parser.add_argument(
+        "--out", type=Path, default=Path(default), metavar="DIR", help="output directory"
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def output_dir(path: Path) -> Path:
+    """Create ``path`` (and parents); a clear CliError if that is impossible."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliError(f"--out {path}: cannot create the directory ({exc.strerror})") from exc
+    return path
+
+
+def _clean(value):
+    """JSON has no NaN/inf: they become null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    return value
+
+
+def write_json(obj, path: Path | None = None) -> str:
+    """``obj`` as JSON text (NaN -> null), also written to ``path`` if given."""
+    text = json.dumps(_clean(obj), indent=None)
+    if path is not None:
+        path.write_text(text + "\n")
+    return text
+
+
+def fmt(value, spec: str) -> str:
+    """``format(value, spec)``, or "-" for None / NaN."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return format(value, spec)

@@ -1,0 +1,82 @@
+"""``spherify paths``: the singular-path suite, every path with every controller."""
+
+from __future__ import annotations
+
+import argparse
+
+from tqdm import tqdm
+
+from models.robots import ROBOTS
+from sim.controllers import CONTROLLERS, resolve_names
+from sim.scenarios.paths import PATH_NAMES, build_path, run_path
+
+from .common import add_output, add_robot, fmt, output_dir, write_json
+
+__all__ = ["HELP", "add_arguments", "run", "format_table"]
+
+HELP = "Run TCP paths through each singular band with ours and the baselines."
+_DEFAULT_CONTROLLERS = ("spherify-tcp", "spherify-decoupled", "mink", "dls", "servo")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_robot(parser)
+    parser.add_argument(
+        "--path", action="append", choices=PATH_NAMES, help="path to run (repeatable; default all)"
+    )
+    parser.add_argument(
+        "--controller",
+        action="append",
+        choices=CONTROLLERS,
+        help="controller (repeatable; default: both of ours and every baseline)",
+    )
+    add_output(parser, "out/paths")
+
+
+def run(args: argparse.Namespace) -> int:
+    robot = ROBOTS[args.robot]
+    out = output_dir(args.out)
+    names = args.path or list(PATH_NAMES)
+    controllers = resolve_names(args.controller or _DEFAULT_CONTROLLERS)
+    rows = []
+    jobs = [(p, c) for p in names for c in controllers]
+    paths = {p: build_path(p, robot) for p in names}
+    for p, c in tqdm(jobs, desc="paths", unit="run", disable=args.json, leave=False):
+        rows.append(run_path(paths[p], c, robot))
+    result = {"robot": robot.name, "paths": rows}
+    text = write_json(result, out / "paths.json")
+    if args.json:
+        print(text)
+    else:
+        print(format_table(rows))
+        print(f"\nwrote {out / 'paths.json'}")
+    return 0
+
+
+def format_table(rows: list[dict]) -> str:
+    """One line per (path, controller)."""
+    head = (
+        f"{'path':9s} {'controller':19s} {'band':>6s} {'viol':>6s} {'elbow':>7s} {'wrist':>7s}"
+        f" {'|S|':>7s} {'sigma':>7s} {'peak':>5s} {'rms':>7s} {'final':>7s} {'halt':>5s}"
+        f" {'done':>6s}"
+    )
+    lines = [
+        "band: control steps inside a band; viol: steps with a limit exceeded; elbow, wrist:"
+        " min angle to a",
+        "multiple of pi (deg); |S|: min shoulder distance (m); sigma: min sigma of MuJoCo's TCP"
+        " Jacobian; peak:",
+        "max |qd|/qd_max; rms, final: TCP error (m); halt: stood still off the path; done: time"
+        " within 1 cm (s)",
+        "",
+        head,
+        "-" * len(head),
+    ]
+    for r in rows:
+        m = r["min_margins"]
+        lines.append(
+            f"{r['path']:9s} {r['controller']:19s} {r['band_entries']:6d} "
+            f"{r['limit_violations']:6d} {m['elbow_deg']:7.2f} {m['wrist_deg']:7.2f} "
+            f"{m['shoulder_m']:7.3f} {r['min_sigma']:7.4f} {r['peak_speed_ratio']:5.2f} "
+            f"{fmt(r['rms_err_m'], '7.3f')} {fmt(r['final_err_m'], '7.3f')} "
+            f"{'yes' if r['halted'] else 'no':>5s} {fmt(r['time_to_complete_s'], '6.2f')}"
+        )
+    return "\n".join(lines)

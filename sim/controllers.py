@@ -1,0 +1,41 @@
+"""The controllers the evaluation runs, by name: ours and the baselines."""
+
+from __future__ import annotations
+
+import controller
+from models.robots import RobotParams
+
+from .baselines import DlsBaseline, MinkBaseline, ServoBaseline
+
+__all__ = ["CONTROLLERS", "make_controller", "resolve_names"]
+
+#: Every controller name the CLI accepts ("spherify" is the default task formulation).
+CONTROLLERS = ("spherify", "spherify-decoupled", "spherify-tcp", "mink", "dls", "servo")
+DEFAULT_TASK = "tcp"
+
+
+def resolve_names(names) -> list[str]:
+    """Validate controller names; "spherify" becomes ``spherify-<default task>``."""
+    out = []
+    for name in names:
+        if name not in CONTROLLERS:
+            raise ValueError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
+        out.append(f"spherify-{DEFAULT_TASK}" if name == "spherify" else name)
+    return list(dict.fromkeys(out))
+
+
+def make_controller(name: str, robot: RobotParams, dt: float, tcp_offset=None):
+    """A controller with ``step(q, target_pose, twist=None) -> qd`` and ``reset(qd0=None)``.
+
+    ``tcp_offset`` (4, 4): flange -> TCP, given to every controller that tracks the TCP.
+    """
+    (name,) = resolve_names([name])
+    if name.startswith("spherify-"):
+        task = name.split("-", 1)[1]
+        cfg = controller.ControllerConfig(task=task, tcp_offset=tcp_offset)
+        return controller.SingularityAwareController(robot, dt, cfg)
+    if name == "mink":
+        return MinkBaseline(robot, dt, solver="daqp", tcp_offset=tcp_offset)
+    if name == "dls":
+        return DlsBaseline(robot, dt, tcp_offset=tcp_offset)
+    return ServoBaseline(robot, dt, tcp_offset=tcp_offset)

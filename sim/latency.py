@@ -1,0 +1,129 @@
+"""Latency of one control step: ours (every QP backend) beside mink in the same process.
+
+The task: track a TCP reference moving on a 0.15 m circle (0.5 Hz) with a slowly turning
+orientation, starting at rest on the reference; each controller integrates its own state
+(``q += qd dt``). Per step, ``time.perf_counter_ns`` around the call that maps the measured
+``q`` and the target to a command (for mink: ``Configuration.update``, ``set_target`` and
+``solve_ik``), over ``steps`` steps after ``warmup`` steps, controllers interleaved so that
+machine noise hits them alike. Reported: p50, p99, max (us) and ratios to mink (daqp).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+import controller
+import models
+
+__all__ = ["LatencyRow", "reference_path", "run_latency_benchmark"]
+
+Q_START = np.array([0.3, -1.3, 1.6, -1.9, -1.57, 0.2])
+
+
+@dataclass
+class LatencyRow:
+    name: str
+    p50_us: float
+    p99_us: float
+    max_us: float
+    fallbacks: int = 0
+
+
+def reference_path(robot: models.RobotParams, steps: int, dt: float) -> np.ndarray:
+    """TCP poses (steps, 4, 4): a circle of radius 0.15 m at 0.5 Hz with a turning tool."""
+    T0 = models.DHModel(robot).fk(Q_START)
+    t = np.arange(steps) * dt
+    w = 2 * math.pi * 0.5
+    poses = np.repeat(T0[None], steps, axis=0)
+    poses[:, 0, 3] += 0.15 * (np.cos(w * t) - 1.0)
+    poses[:, 1, 3] += 0.15 * np.sin(w * t)
+    angle = 0.3 * np.sin(0.5 * w * t)
+    c, s = np.cos(angle), np.sin(angle)
+    Rz = np.zeros((steps, 3, 3))
+    Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
+    poses[:, :3, :3] = Rz @ T0[:3, :3]
+    return poses
+
+
+def _contenders(robot, dt, include_mink: bool):
+    out = []
+    for task in ("tcp", "decoupled"):
+        solvers = ["daqp", "osqp"] + (["proxqp"] if controller.qp.proxqp_available() else [])
+        for solver in solvers:
+            cfg = controller.ControllerConfig(task=task, solver=solver)
+            ctl = controller.SingularityAwareController(robot, dt, cfg)
+            out.append((f"spherify-{task} ({solver})", ctl.step, ctl))
+    if include_mink:
+        from sim.baselines.mink_ik import MinkBaseline
+
+        for solver in ("daqp", "osqp"):
+            base = MinkBaseline(robot, dt, solver=solver)
+            out.append((f"mink solve_ik ({solver})", base.step, base))
+    return out
+
+
+def run_latency_benchmark(
+    robot: models.RobotParams = models.UR10E,
+    steps: int = 10_000,
+    warmup: int = 500,
+    dt: float = 0.002,
+    include_mink: bool = True,
+) -> list[LatencyRow]:
+    """Per-step latency rows, ours and mink's; see the module docstring."""
+    if steps < 1 or warmup < 0:
+        raise ValueError(f"steps must be >= 1 and warmup >= 0, got {steps}, {warmup}")
+    path = reference_path(robot, steps + warmup, dt)
+    entries = _contenders(robot, dt, include_mink)
+    states = [Q_START.copy() for _ in entries]
+    times = np.zeros((len(entries), steps), dtype=np.int64)
+    fallbacks = [0] * len(entries)
+    clock = time.perf_counter_ns
+    for k in range(steps + warmup):
+        target = path[k]
+        for i, (_, step, obj) in enumerate(entries):
+            q = states[i]
+            t0 = clock()
+            qd = step(q, target)
+            t1 = clock()
+            if k >= warmup:
+                times[i, k - warmup] = t1 - t0
+            states[i] = q + qd * dt
+            status = getattr(obj, "status", None)
+            if status is not None and status.code == "fallback":
+                fallbacks[i] += 1
+    rows = []
+    for (name, _, obj), t, fb in zip(entries, times, fallbacks):
+        us = t / 1e3
+        rows.append(
+            LatencyRow(
+                name,
+                float(np.percentile(us, 50)),
+                float(np.percentile(us, 99)),
+                float(us.max()),
+                fb + getattr(obj, "failures", 0),
+            )
+        )
+    return rows
+
+
+def format_rows(rows: list[LatencyRow]) -> str:
+    """The table printed by ``spherify bench``, with ratios to mink (daqp) and (osqp)."""
+    ref = {r.name: r for r in rows}
+    mink_daqp = ref.get("mink solve_ik (daqp)")
+    mink_osqp = ref.get("mink solve_ik (osqp)")
+    lines = [
+        f"{'controller step':32s} {'p50 us':>9s} {'p99 us':>9s} {'max us':>9s}"
+        f" {'mink-daqp/ours p50':>19s} {'p99':>6s} {'mink-osqp/ours p50':>19s} {'p99':>6s}"
+        f" {'fallbacks':>9s}"
+    ]
+    for r in rows:
+        line = f"{r.name:32s} {r.p50_us:9.1f} {r.p99_us:9.1f} {r.max_us:9.1f}"
+        for m in (mink_daqp, mink_osqp):
+            if m is not None:
+                line += f" {m.p50_us / r.p50_us:18.2f}x {m.p99_us / r.p99_us:5.2f}x"
+        lines.append(line + f" {r.fallbacks:9d}")
+    return "\n".join(lines)

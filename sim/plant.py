@@ -1,0 +1,441 @@
+"""``Plant``: a UR arm simulated in MuJoCo behind UR's joint-velocity (``speedj``) interface.
+
+Every control period (``dt``, default 2 ms = 500 Hz) :meth:`Plant.step` takes a joint
+velocity command (rad/s) and runs the physics substeps (``timestep``, default 0.5 ms). The
+joint servo is MuJoCo's (see :mod:`models.mjcf`): a PD on the integral of the command with
+velocity feed-forward and gravity compensation, its torque clamped to ``robot.tau_max``.
+
+The command goes through what UR's controller does to it:
+
+* speed limits: a command above ``robot.qd_max`` on some joint is scaled down as a whole
+  (all joints by the same factor, as UR's speed scaling does), which keeps the direction of
+  the joint motion and so the path of the TCP; :attr:`Plant.last_step` records the factor;
+* position limits: the integrated reference stops at the joint range;
+* following error: the reference is held within ``2 tau_max / kp`` of the joint (twice the
+  error that saturates the servo), so that a blocked or torque-saturated joint does not wind
+  the reference up and then jump.
+
+Poses are in the robot's base frame (DH frame 0) unless a name says otherwise; lengths m,
+angles rad, time s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from models.mjcf import JOINT_NAMES, SERVO_BANDWIDTH
+from models.robots import UR10E, RobotParams
+from models.validation import as_pose
+
+from .scene import CUP_GEOM, TOOL_BODY, Cell, cell_mjcf, pick_place_cell, weld_name
+
+__all__ = ["Plant", "StepInfo", "HOME"]
+
+#: The pose after construction (rad): upper arm up, forearm level, tool pointing down.
+HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
+
+#: Largest ``bandwidth * timestep`` of the servo; coarser timesteps get a slower servo.
+_MAX_BANDWIDTH_STEP = 0.125
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """What happened during one control period.
+
+    ``qd_cmd``: the command received (rad/s); ``qd_applied``: after speed scaling;
+    ``speed_scale``: the factor (1 when within ``qd_max``); ``velocity_saturated``:
+    ``speed_scale < 1``; ``torque_saturated``: (6,) bool, the joints whose servo torque was
+    at ``tau_max`` at the end of the period; ``dropped``: the box the cup lost (too much load),
+    or None.
+    """
+
+    time: float
+    qd_cmd: np.ndarray
+    qd_applied: np.ndarray
+    speed_scale: float
+    velocity_saturated: bool
+    torque_saturated: np.ndarray
+    dropped: str | None = None
+
+
+def _vector(value, n: int, name: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be numeric, got {type(value).__name__}") from exc
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite (no NaN or inf), got {arr}")
+    return arr
+
+
+def _quat_of(R: np.ndarray) -> np.ndarray:
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(R).reshape(-1))
+    return quat
+
+
+def _matrix_of(quat: np.ndarray) -> np.ndarray:
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, np.asarray(quat, dtype=float))
+    return R.reshape(3, 3)
+
+
+def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = p
+    return T
+
+
+class Plant:
+    """A UR arm in a work cell (:mod:`sim.scene`), stepped at the control period ``dt``.
+
+    ``robot``: the arm's parameters; ``scene``: a :class:`sim.scene.Cell` (default:
+    :func:`sim.scene.pick_place_cell` of ``robot``); ``dt``: control period (s), a whole
+    number of physics steps ``timestep`` (s). The servo's bandwidth is
+    :data:`models.mjcf.SERVO_BANDWIDTH`, lowered for timesteps above 0.5 ms.
+
+    ``model`` and ``data`` are MuJoCo's ``MjModel`` and ``MjData`` (for rendering and
+    inspection); the arm's joints are the first six of ``qpos`` and ``qvel``.
+    """
+
+    def __init__(
+        self,
+        robot: RobotParams = UR10E,
+        scene: Cell | None = None,
+        *,
+        dt: float = 0.002,
+        timestep: float = 0.0005,
+    ):
+        if not isinstance(robot, RobotParams):
+            raise ValueError(f"robot must be a RobotParams, got {type(robot).__name__}")
+        dt, timestep = float(dt), float(timestep)
+        if not (math.isfinite(timestep) and timestep > 0.0):
+            raise ValueError(f"timestep must be positive (s), got {timestep}")
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be positive (s), got {dt}")
+        n_sub = round(dt / timestep)
+        if n_sub < 1 or abs(n_sub * timestep - dt) > 1e-9 * dt:
+            raise ValueError(f"dt ({dt} s) must be a whole multiple of timestep ({timestep} s)")
+        self.robot = robot
+        self.cell = pick_place_cell(robot) if scene is None else scene
+        if not isinstance(self.cell, Cell):
+            raise ValueError(f"scene must be a sim.scene.Cell, got {type(scene).__name__}")
+        self.dt, self.timestep, self.n_substeps = dt, timestep, n_sub
+        bandwidth = min(SERVO_BANDWIDTH, _MAX_BANDWIDTH_STEP / timestep)
+        xml = cell_mjcf(robot, self.cell, timestep=timestep, servo_bandwidth=bandwidth)
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.data = mujoco.MjData(self.model)
+        self._index()
+        self._last: StepInfo | None = None
+        self.n_velocity_saturated = 0  # control periods whose command was scaled down
+        self.reset(HOME)
+
+    @classmethod
+    def ur10e(cls, scene: Cell | None = None, **kwargs) -> Plant:
+        """The UR10e plant (keyword arguments of :class:`Plant`)."""
+        return cls(UR10E, scene, **kwargs)
+
+    @classmethod
+    def from_robot(cls, robot: RobotParams, scene: Cell | None = None, **kwargs) -> Plant:
+        """The plant of ``robot`` in ``scene`` (keyword arguments of :class:`Plant`)."""
+        return cls(robot, scene, **kwargs)
+
+    def _index(self) -> None:
+        m, d = self.model, self.data
+        obj = mujoco.mjtObj
+        jids = [mujoco.mj_name2id(m, obj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
+        refs = [mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{n}_ref") for n in JOINT_NAMES]
+        vels = [mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{n}_vel") for n in JOINT_NAMES]
+        # The arm comes first in every generated model: its state is a slice of MjData's.
+        if not (
+            list(m.jnt_qposadr[jids]) == list(m.jnt_dofadr[jids]) == list(range(6))
+            and refs == list(range(0, 12, 2))
+            and vels == list(range(1, 12, 2))
+            and list(m.actuator_actadr[refs]) == list(range(6))
+        ):
+            raise RuntimeError("unexpected layout of the arm in the MuJoCo model")
+        self._qpos, self._qvel, self._act = d.qpos[:6], d.qvel[:6], d.act[:6]
+        self._ctrl_ref, self._ctrl_vel = d.ctrl[0:12:2], d.ctrl[1:12:2]
+        self._qfrc = d.qfrc_actuator[:6]
+        tau_max, qd_max = np.array(self.robot.tau_max), np.array(self.robot.qd_max)
+        self._tau_saturated = tau_max * (1.0 - 1e-9)
+        self._max_error = 2.0 * tau_max / m.actuator_gainprm[refs, 0]
+        self._inv_qd_max = 1.0 / qd_max
+        self._q_lo, self._q_hi = np.array(self.robot.q_min), np.array(self.robot.q_max)
+        site = mujoco.mjtObj.mjOBJ_SITE
+        self._tcp = mujoco.mj_name2id(m, site, "tcp")
+        self._flange = mujoco.mj_name2id(m, site, "flange")
+        base = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
+        self._base = _pose(_matrix_of(m.body_quat[base]), m.body_pos[base])
+        self._base_inv = np.linalg.inv(self._base)
+        self._boxes = {}
+        for box in self.cell.boxes:
+            body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, box.name)
+            joint = m.body_jntadr[body]
+            self._boxes[box.name] = (body, m.jnt_qposadr[joint], m.jnt_dofadr[joint])
+        self._targets = {t.name: mujoco.mj_name2id(m, site, t.name) for t in self.cell.targets}
+        self._welds = {}
+        if self.cell.tool is not None:
+            self._cup = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, CUP_GEOM)
+            self._tool_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, TOOL_BODY)
+            for name in self._boxes:
+                self._welds[name] = mujoco.mj_name2id(
+                    m, mujoco.mjtObj.mjOBJ_EQUALITY, weld_name(name)
+                )
+        self._holding: str | None = None
+
+    # ----------------------------------------------------------------------------- state
+
+    def reset(self, q0, qd0=None) -> None:
+        """Put the arm at ``q0`` (rad) moving at ``qd0`` (rad/s, default 0), the servo's
+        reference on it, the boxes at their poses in the cell, the gripper released, time 0.
+        Targets keep the poses :meth:`set_target_pose` gave them."""
+        q0 = _vector(q0, 6, "q0")
+        qd0 = np.zeros(6) if qd0 is None else _vector(qd0, 6, "qd0")
+        if np.any(q0 < self._q_lo) or np.any(q0 > self._q_hi):
+            raise ValueError(f"q0 must be within the joint limits, got {q0}")
+        mujoco.mj_resetData(self.model, self.data)
+        self._qpos[:] = q0
+        self._qvel[:] = qd0
+        self._act[:] = q0
+        qd_applied, scale = self._scale(qd0)
+        self._ctrl_ref[:] = qd_applied
+        self._ctrl_vel[:] = qd_applied
+        self._holding = None
+        mujoco.mj_forward(self.model, self.data)
+        self._last = StepInfo(0.0, qd0, qd_applied, scale, scale < 1.0, np.zeros(6, bool))
+        self.n_velocity_saturated = 0
+
+    def _scale(self, qd: np.ndarray) -> tuple[np.ndarray, float]:
+        """``qd`` scaled into the speed limits as a whole, and the factor."""
+        ratio = float((np.abs(qd) * self._inv_qd_max).max())
+        if ratio <= 1.0:
+            return qd, 1.0
+        return qd * (1.0 / ratio), 1.0 / ratio
+
+    def step(self, qd_cmd) -> StepInfo:
+        """Apply the joint velocity command ``qd_cmd`` (6,) (rad/s) for one control period."""
+        qd_cmd = _vector(qd_cmd, 6, "qd_cmd")
+        qd, scale = self._scale(qd_cmd)
+        self._ctrl_ref[:] = qd
+        self._ctrl_vel[:] = qd
+        m, d = self.model, self.data
+        mujoco.mj_step(m, d, nstep=self.n_substeps)
+        # Anti-windup. The servo acts on its reference one substep ahead (actearly), so the
+        # reference it sees next, act + qd timestep, is held within max_error of q.
+        ref, centre = self._act, self._qpos - qd * self.timestep
+        np.minimum(ref, centre + self._max_error, out=ref)
+        np.maximum(ref, centre - self._max_error, out=ref)
+        mujoco.mj_kinematics(m, d)  # poses and Jacobians of the new state
+        mujoco.mj_comPos(m, d)
+        dropped = None if self._holding is None else self._check_hold()
+        saturated = np.abs(self._qfrc) >= self._tau_saturated
+        if scale < 1.0:
+            self.n_velocity_saturated += 1
+        self._last = StepInfo(d.time, qd_cmd, qd, scale, scale < 1.0, saturated, dropped)
+        return self._last
+
+    @property
+    def last_step(self) -> StepInfo:
+        """:class:`StepInfo` of the last :meth:`step` (or of :meth:`reset`)."""
+        return self._last
+
+    @property
+    def q(self) -> np.ndarray:
+        """Joint positions (6,) (rad), the DH angles."""
+        return self._qpos.copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        """Joint velocities (6,) (rad/s)."""
+        return self._qvel.copy()
+
+    @property
+    def tau(self) -> np.ndarray:
+        """Joint torques of the servo (6,) (N m), gravity compensation included."""
+        return self._qfrc.copy()
+
+    @property
+    def time(self) -> float:
+        """Simulated time since :meth:`reset` (s)."""
+        return float(self.data.time)
+
+    @property
+    def base_pose(self) -> np.ndarray:
+        """Pose (4, 4) of the robot base (DH frame 0) in the world frame."""
+        return self._base.copy()
+
+    # -------------------------------------------------------------------------- kinematics
+
+    def _site_pose(self, site: int) -> np.ndarray:
+        d = self.data
+        return self._base_inv @ _pose(d.site_xmat[site].reshape(3, 3), d.site_xpos[site])
+
+    @property
+    def tcp_pose(self) -> np.ndarray:
+        """Pose (4, 4) of the TCP (the ``tcp`` site) in the base frame."""
+        return self._site_pose(self._tcp)
+
+    @property
+    def flange_pose(self) -> np.ndarray:
+        """Pose (4, 4) of the flange (tool0, DH frame 6) in the base frame."""
+        return self._site_pose(self._flange)
+
+    @property
+    def tcp_offset(self) -> np.ndarray:
+        """Pose (4, 4) of the TCP in the flange frame."""
+        m = self.model
+        return _pose(
+            _matrix_of(m.site_quat[self._tcp]), m.site_pos[self._tcp] - m.site_pos[self._flange]
+        )
+
+    def set_tcp_offset(self, pose) -> None:
+        """Move the TCP to ``pose`` (4, 4) in the flange frame (e.g. a tool's tip)."""
+        T = as_pose(pose, name="pose")
+        m = self.model
+        m.site_pos[self._tcp] = m.site_pos[self._flange] + T[:3, 3]
+        m.site_quat[self._tcp] = _quat_of(T[:3, :3])
+        m.site_sameframe[self._tcp] = 0  # the compiler's shortcut for an identity quat
+        mujoco.mj_kinematics(m, self.data)
+
+    def jacobian_tcp(self) -> np.ndarray:
+        """MuJoCo's TCP Jacobian (6, 6), rows [v (m/s); w (rad/s)] in the base frame."""
+        m, d = self.model, self.data
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, jacr, self._tcp)
+        R = self._base_inv[:3, :3]
+        return np.vstack([R @ jacp[:, :6], R @ jacr[:, :6]])
+
+    def sigma_min(self) -> float:
+        """Smallest singular value of :meth:`jacobian_tcp` (mixed units m and 1)."""
+        return float(np.linalg.svd(self.jacobian_tcp(), compute_uv=False)[-1])
+
+    # ----------------------------------------------------------------------------- objects
+
+    @property
+    def object_names(self) -> tuple[str, ...]:
+        """Names of the boxes."""
+        return tuple(self._boxes)
+
+    @property
+    def target_names(self) -> tuple[str, ...]:
+        """Names of the place targets."""
+        return tuple(self._targets)
+
+    def _box(self, name: str):
+        if name not in self._boxes:
+            raise ValueError(f"unknown object {name!r}; objects: {list(self._boxes)}")
+        return self._boxes[name]
+
+    def object_pose(self, name: str) -> np.ndarray:
+        """Pose (4, 4) of box ``name`` (its centre) in the base frame."""
+        body = self._box(name)[0]
+        d = self.data
+        return self._base_inv @ _pose(d.xmat[body].reshape(3, 3), d.xpos[body])
+
+    def set_object_pose(self, name: str, pose) -> None:
+        """Put box ``name`` at ``pose`` (4, 4, base frame), at rest; releases it if held."""
+        _, qadr, vadr = self._box(name)
+        T = self._base @ as_pose(pose, name="pose")
+        if self._holding == name:
+            self.release()
+        d = self.data
+        d.qpos[qadr : qadr + 3] = T[:3, 3]
+        d.qpos[qadr + 3 : qadr + 7] = _quat_of(T[:3, :3])
+        d.qvel[vadr : vadr + 6] = 0.0
+        mujoco.mj_forward(self.model, d)
+
+    def _target(self, name: str) -> int:
+        if name not in self._targets:
+            raise ValueError(f"unknown target {name!r}; targets: {list(self._targets)}")
+        return self._targets[name]
+
+    def target_pose(self, name: str) -> np.ndarray:
+        """Pose (4, 4) of target ``name`` (its centre, on the table) in the base frame."""
+        site = self._target(name)
+        m = self.model
+        return self._base_inv @ _pose(_matrix_of(m.site_quat[site]), m.site_pos[site])
+
+    def set_target_pose(self, name: str, pose) -> None:
+        """Move target ``name`` to ``pose`` (4, 4, base frame)."""
+        site = self._target(name)
+        T = self._base @ as_pose(pose, name="pose")
+        m = self.model
+        m.site_pos[site] = T[:3, 3]
+        m.site_quat[site] = _quat_of(T[:3, :3])
+        m.site_sameframe[site] = 0  # the compiler's shortcut for an identity quat
+        mujoco.mj_kinematics(m, self.data)
+
+    # -------------------------------------------------------------------------------- tool
+
+    @property
+    def holding(self) -> str | None:
+        """Name of the box the gripper holds, or None."""
+        return self._holding
+
+    def _require_tool(self) -> None:
+        if self.cell.tool is None:
+            raise ValueError("this plant's cell has no gripper (Cell(tool=None))")
+
+    def cup_distance(self, name: str) -> float:
+        """Distance (m) from the cup lip to box ``name`` (negative: penetration)."""
+        self._require_tool()
+        box = self._box(name)[0]
+        geom = self.model.body_geomadr[box]
+        return float(mujoco.mj_geomDistance(self.model, self.data, self._cup, geom, 1.0, None))
+
+    def grasp(self) -> str | None:
+        """Switch the vacuum on: hold the nearest box within ``seal_distance`` of the cup
+        lip, by activating its weld at the current relative pose. Returns its name, or None
+        if no box is close enough (nothing is held then)."""
+        self._require_tool()
+        if self._holding is not None:
+            return self._holding
+        seal = self.cell.tool.seal_distance
+        candidates = [(self.cup_distance(n), n) for n in self._boxes]
+        candidates = [c for c in candidates if c[0] <= seal]
+        if not candidates:
+            return None
+        name = min(candidates)[1]
+        m, d = self.model, self.data
+        body, eq = self._boxes[name][0], self._welds[name]
+        R1, p1 = d.xmat[self._tool_body].reshape(3, 3), d.xpos[self._tool_body]
+        R2, p2 = d.xmat[body].reshape(3, 3), d.xpos[body]
+        m.eq_data[eq, 0:3] = 0.0  # anchor: the box's origin
+        m.eq_data[eq, 3:6] = R1.T @ (p2 - p1)
+        m.eq_data[eq, 6:10] = _quat_of(R1.T @ R2)
+        m.eq_data[eq, 11] = 0.0  # keep this relpose (mj_setConst must not recompute it)
+        d.eq_active[eq] = 1
+        self._holding = name
+        return name
+
+    def release(self) -> None:
+        """Switch the vacuum off (the box, if any, is free again)."""
+        self._require_tool()
+        if self._holding is not None:
+            self.data.eq_active[self._welds[self._holding]] = 0
+            self._holding = None
+
+    def _check_hold(self) -> str | None:
+        """Drop the box if the weld pulls harder than the vacuum holds; its name if so."""
+        d = self.data
+        eq = self._welds[self._holding]
+        rows = (d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (d.efc_id == eq)
+        force = d.efc_force[rows]
+        tool = self.cell.tool
+        limit = tool.holding_force
+        if force.size >= 6 and (
+            np.linalg.norm(force[:3]) > limit
+            or np.linalg.norm(force[3:6]) > limit * tool.cup_radius
+        ):
+            dropped = self._holding
+            self.release()
+            return dropped
+        return None

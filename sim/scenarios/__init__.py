@@ -1,0 +1,1 @@
+"""Scenarios of the closed-loop evaluation: singular paths and pick-and-place cells."""

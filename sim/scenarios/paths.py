@@ -1,0 +1,183 @@
+"""The singular-path suite: scripted TCP paths that run through or into each band.
+
+Every path is built for any UR robot from its parameters (base frame = DH frame 0, TCP =
+flange), as a :class:`~sim.scenarios.reference.WaypointPath` and a start configuration:
+
+* ``wrist``: a straight sideways line, orientation fixed, past a pose with ``q5 = 0``:
+  moving the TCP sideways turns the arm plane, so the joint-6 axis passes within 1 deg of
+  parallel to the joint-4 axis half way (the tool is tilted 1 deg off that pose). Exact
+  tracking needs ``|q5| = 1 deg`` (inside the band) and a half turn of q4 and q6 within
+  a few centimetres: the classic wrist flip;
+* ``elbow``: a straight radial line outward, ending 0.2 m beyond full stretch;
+* ``shoulder``: a straight line, tool down, across over the base axis: the wrist point
+  crosses the cylinder ``|p5_xy| = d4`` where ``S = a2 c2 + a3 c23 + d5 s234 = 0``
+  (inside it the pose is unreachable);
+* ``q2_model``: the TCP path of a joint motion that moves the decoupling point B across the
+  base axis (the paper's ``q2 = f(q3)`` set) while ``|S| > 0.06 m``: a model-only singularity;
+* ``combined``: the wrist line, then across the base axis, then out beyond full stretch.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+import models
+from models import ik
+from models.robots import RobotParams
+
+from ..controllers import make_controller
+from ..metrics import RunRecorder
+from ..plant import Plant
+from ..scene import empty_cell
+from .reference import WaypointPath, axis_angle_matrix, tool_down
+
+__all__ = ["PATH_NAMES", "SingularPath", "build_path", "run_path"]
+
+PATH_NAMES = ("wrist", "elbow", "shoulder", "q2_model", "combined")
+_SETTLE_S = 0.5  # s of holding the last pose after the reference ends
+_DONE_M = 0.01  # TCP error (m) that counts as "arrived"
+_STALL_SPEED = 1e-3  # rad/s: a command below this on every joint is a standstill
+
+
+@dataclass
+class SingularPath:
+    name: str
+    reference: WaypointPath
+    q0: np.ndarray
+    description: str
+
+
+def _start(robot: RobotParams, pose: np.ndarray, q_ref) -> np.ndarray:
+    q = ik.nearest(pose, robot, np.asarray(q_ref, dtype=float))
+    if q is None:
+        raise ValueError(f"path start is out of reach of {robot.name}")
+    return q
+
+
+def _wrist(robot: RobotParams):
+    dh = models.DHModel(robot)
+    q_mid = np.array([0.0, -1.3, 1.5, -1.8, 0.0, 0.0])
+    T_mid = dh.fk(q_mid)
+    tilt_axis = np.cross(T_mid[:3, 2], [0.0, 0.0, 1.0])
+    tilt_axis /= np.linalg.norm(tilt_axis)
+    T_mid[:3, :3] = axis_angle_matrix(math.radians(1.0) * tilt_axis) @ T_mid[:3, :3]
+    p = T_mid[:3, 3]
+    phi = math.atan2(p[1], p[0])
+    u = np.array([-math.sin(phi), math.cos(phi), 0.0])
+    half = 0.2 * robot.reach / models.UR10E.reach
+    a, b = T_mid.copy(), T_mid.copy()
+    a[:3, 3] = p - half * u
+    b[:3, 3] = p + half * u
+    q_ref = q_mid + np.array([-0.2, 0.0, 0.0, 0.0, 0.2, 0.0])
+    return [a, b], [3.0], q_ref
+
+
+def _elbow(robot: RobotParams):
+    dh = models.DHModel(robot)
+    q_ref = np.array([0.0, -1.0, 1.6, -2.17, -math.pi / 2, 0.0])
+    a = dh.fk(q_ref)
+    shoulder = np.array([0.0, 0.0, robot.d1])
+    radial = a[:3, 3] - shoulder
+    radial[2] = 0.0
+    radial /= np.linalg.norm(radial)
+    reach = abs(robot.a2) + abs(robot.a3) + robot.d6
+    b = a.copy()
+    b[:3, 3] = shoulder + radial * (reach + 0.2) + np.array([0.0, 0.0, a[2, 3] - robot.d1])
+    return [a, b], [3.0], q_ref
+
+
+def _shoulder(robot: RobotParams):
+    k = robot.reach / models.UR10E.reach
+    z = robot.d1 + 0.45 * k
+    a = tool_down([0.45 * k, -0.05 * k, z])
+    b = tool_down([-0.45 * k, -0.05 * k, z])
+    q_ref = np.array([0.0, -1.8, 1.9, -1.67, -math.pi / 2, 0.0])
+    return [a, b], [3.0], q_ref
+
+
+def _q2_model(robot: RobotParams):
+    """B moves across the base axis: arm = a2 c2 + a3 c23 from +0.5 d5 to -0.8 d5 with the
+    tool down (s234 = -1), so S = arm - d5 stays beyond 0.5 d5 from zero."""
+    dh = models.DHModel(robot)
+    q3 = 1.4
+    q234 = -math.pi / 2
+
+    def q_for(arm: float) -> np.ndarray:
+        f = lambda q2: robot.a2 * math.cos(q2) + robot.a3 * math.cos(q2 + q3) - arm  # noqa: E731
+        q2 = brentq(f, -math.pi, -0.9)
+        return np.array([0.0, q2, q3, q234 - q2 - q3, -math.pi / 2, 0.0])
+
+    arms = np.linspace(0.5 * robot.d5, -0.8 * robot.d5, 7)
+    qs = [q_for(a) for a in arms]
+    poses = [dh.fk(q) for q in qs]
+    return poses, [0.5] * (len(poses) - 1), qs[0]
+
+
+def _combined(robot: RobotParams):
+    wp, wd, q_ref = _wrist(robot)
+    sp, _, _ = _shoulder(robot)
+    ep, _, _ = _elbow(robot)
+    end = ep[1].copy()
+    end[:3, :3] = sp[1][:3, :3]
+    return [wp[0], wp[1], sp[0], sp[1], end], [wd[0], 2.0, 3.0, 3.0], q_ref
+
+
+_BUILDERS = {
+    "wrist": (_wrist, "sideways line past q5 = 0 (1 deg off), orientation fixed"),
+    "elbow": (_elbow, "radial line to 0.2 m beyond full stretch"),
+    "shoulder": (_shoulder, "line across over the base axis, tool down"),
+    "q2_model": (_q2_model, "B across the base axis (paper's q2 = f(q3) set), |S| > 0.06 m"),
+    "combined": (_combined, "wrist line, across the base, beyond full stretch"),
+}
+
+
+def build_path(name: str, robot: RobotParams = models.UR10E) -> SingularPath:
+    """The path called ``name`` (one of :data:`PATH_NAMES`) for ``robot``."""
+    if name not in _BUILDERS:
+        raise ValueError(f"unknown path {name!r}; choose from {', '.join(PATH_NAMES)}")
+    builder, description = _BUILDERS[name]
+    poses, durations, q_ref = builder(robot)
+    reference = WaypointPath(poses, durations)
+    q0 = _start(robot, reference.poses[0], q_ref)
+    return SingularPath(name, reference, q0, description)
+
+
+def run_path(
+    path: SingularPath,
+    controller_name: str,
+    robot: RobotParams = models.UR10E,
+    plant: Plant | None = None,
+) -> dict:
+    """Run ``path`` with ``controller_name`` on the MuJoCo plant; one row of metrics."""
+    plant = Plant.from_robot(robot, empty_cell()) if plant is None else plant
+    plant.set_tcp_offset(np.eye(4))
+    ctl = make_controller(controller_name, robot, plant.dt)
+    plant.reset(path.q0)
+    rec = RunRecorder(robot, plant.dt)
+    rec.start(np.zeros(6))
+    steps = int(round((path.reference.duration + _SETTLE_S) / plant.dt))
+    clock = time.perf_counter_ns
+    stall, halted, done_at = 0, False, math.nan
+    for k in range(steps):
+        t = k * plant.dt
+        target, twist = path.reference.sample(t)
+        q = plant.q
+        err = float(np.linalg.norm(plant.tcp_pose[:3, 3] - target[:3, 3]))
+        t0 = clock()
+        qd = ctl.step(q, target, twist=twist)
+        latency = clock() - t0
+        rec.record(q, qd, plant.sigma_min(), latency, err)
+        if t >= path.reference.duration and math.isnan(done_at) and err < _DONE_M:
+            done_at = t
+        stall = stall + 1 if np.abs(qd).max() < _STALL_SPEED and err > _DONE_M else 0
+        halted = halted or stall * plant.dt >= 0.2 or bool(getattr(ctl, "halted", False))
+        plant.step(qd)
+    row = {"path": path.name, "controller": controller_name, **rec.summary()}
+    row["halted"] = bool(halted)
+    row["time_to_complete_s"] = done_at
+    return row

@@ -1,0 +1,450 @@
+"""The pick-and-place work cell: a UR arm on a pedestal in the middle of a table, free boxes,
+place targets, a vacuum gripper, lights and a camera (MJCF built from dataclasses;
+:func:`write_scene_asset` rewrites the committed ``models/mjcf/scene_pick_place.xml``).
+
+Frames. The world's z is up and the floor is at z = 0; the robot's base (DH frame 0) sits on
+the pedestal at ``(0, 0, table_height + pedestal_height)`` with the world's axes, so base and
+world differ by a vertical shift. Box and target positions are given in the base frame.
+
+The table is square and centred on the robot, large enough (by default ``0.85 * reach``
+from the base axis to its edges) that boxes and targets can be put on opposite sides of the
+base and at the edge of the arm's reach.
+
+The tool is a vacuum (suction) gripper, chosen over a two-finger gripper because it grasps
+the boxes from the top without a grasp-width constraint and needs no extra actuated joint:
+one cup, 40 mm in diameter, on a 95 mm adapter. Grasping (``sim.Plant.grasp``) activates a
+weld equality between the gripper and a box only while the cup lip is within
+``seal_distance`` of that box; the weld then carries the box through the physics (a soft
+constraint, solref ``WELD_SOLREF``), and it lets go if the load exceeds what the vacuum
+holds (``VacuumGripper.holding_force``).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from models.mjcf import COLLISION_BITS, SERVO_BANDWIDTH, asset_path, robot_tree
+from models.mjcf import fmt_number as _num
+from models.mjcf import fmt_vector as _vec
+from models.mjcf import sub_element as _sub
+from models.robots import UR10E, RobotParams
+
+__all__ = [
+    "Box",
+    "Target",
+    "VacuumGripper",
+    "Cell",
+    "WELD_SOLREF",
+    "TOOL_BODY",
+    "CUP_GEOM",
+    "CAMERA",
+    "pick_place_cell",
+    "empty_cell",
+    "cell_mjcf",
+    "weld_name",
+    "write_scene_asset",
+]
+
+#: solref (time constant s, damping ratio) of the grasp weld.
+WELD_SOLREF = (0.004, 1.0)
+#: Names of the gripper body, of the cup lip geom and of the cell's camera.
+TOOL_BODY = "vacuum_gripper"
+CUP_GEOM = "vacuum_cup"
+CAMERA = "cell"
+
+
+def _finite(values, name: str, n: int | None = None, positive: bool = False) -> tuple:
+    arr = np.asarray(values, dtype=float).reshape(-1)
+    if n is not None and arr.shape != (n,):
+        raise ValueError(f"{name} must have {n} entries, got {np.shape(values)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    if positive and np.any(arr <= 0.0):
+        raise ValueError(f"{name} must be positive, got {arr.tolist()}")
+    return tuple(float(v) for v in arr)
+
+
+@dataclass(frozen=True)
+class Box:
+    """A free box resting on the table: full edge lengths ``size`` (m), ``mass`` (kg), centre
+    at ``xy`` (m, base frame), turned by ``yaw`` (rad) about the vertical."""
+
+    name: str
+    size: tuple[float, float, float] = (0.06, 0.06, 0.06)
+    mass: float = 0.3
+    xy: tuple[float, float] = (0.6, 0.0)
+    yaw: float = 0.0
+    rgba: tuple[float, float, float, float] = (0.85, 0.45, 0.15, 1.0)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"box name must be a non-empty string, got {self.name!r}")
+        object.__setattr__(self, "size", _finite(self.size, "size", 3, positive=True))
+        object.__setattr__(self, "mass", _finite(self.mass, "mass", 1, positive=True)[0])
+        object.__setattr__(self, "xy", _finite(self.xy, "xy", 2))
+        object.__setattr__(self, "yaw", _finite(self.yaw, "yaw", 1)[0])
+        object.__setattr__(self, "rgba", _finite(self.rgba, "rgba", 4))
+
+
+@dataclass(frozen=True)
+class Target:
+    """A place target: a flat marker (site, no collision) on the table, centre ``xy`` (m,
+    base frame), ``yaw`` (rad), footprint ``size`` (m)."""
+
+    name: str
+    xy: tuple[float, float]
+    yaw: float = 0.0
+    size: tuple[float, float] = (0.1, 0.1)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"target name must be a non-empty string, got {self.name!r}")
+        object.__setattr__(self, "xy", _finite(self.xy, "xy", 2))
+        object.__setattr__(self, "yaw", _finite(self.yaw, "yaw", 1)[0])
+        object.__setattr__(self, "size", _finite(self.size, "size", 2, positive=True))
+
+
+@dataclass(frozen=True)
+class VacuumGripper:
+    """A single-cup vacuum gripper on the tool flange (lengths m, mass kg, vacuum Pa).
+
+    The TCP is the centre of the cup lip, ``length`` along the flange's z axis.
+    """
+
+    adapter_radius: float = 0.032
+    adapter_length: float = 0.04
+    stem_radius: float = 0.008
+    stem_length: float = 0.035
+    cup_radius: float = 0.02
+    cup_height: float = 0.02
+    mass: float = 0.35
+    vacuum: float = 60e3
+    seal_distance: float = 0.002
+
+    def __post_init__(self) -> None:
+        for key in self.__dataclass_fields__:
+            object.__setattr__(self, key, _finite(getattr(self, key), key, 1, positive=True)[0])
+
+    @property
+    def length(self) -> float:
+        """Flange to cup lip (m)."""
+        return self.adapter_length + self.stem_length + self.cup_height
+
+    @property
+    def holding_force(self) -> float:
+        """Largest load the cup holds (N): vacuum times the cup's area."""
+        return self.vacuum * math.pi * self.cup_radius**2
+
+    def tcp_pose(self) -> np.ndarray:
+        """Pose (4, 4) of the TCP in the flange frame."""
+        T = np.eye(4)
+        T[2, 3] = self.length
+        return T
+
+
+@dataclass(frozen=True)
+class Cell:
+    """What the work cell holds. Lengths in m; ``table_half`` is half the table's side,
+    ``None`` for ``0.85 * robot.reach + 0.05``; ``tool=None`` leaves the flange bare."""
+
+    boxes: tuple[Box, ...] = ()
+    targets: tuple[Target, ...] = ()
+    tool: VacuumGripper | None = field(default_factory=VacuumGripper)
+    table_height: float = 0.75
+    table_half: float | None = None
+    pedestal_height: float = 0.1
+    pedestal_radius: float = 0.14
+
+    def __post_init__(self) -> None:
+        boxes, targets = tuple(self.boxes), tuple(self.targets)
+        if not all(isinstance(b, Box) for b in boxes):
+            raise ValueError("boxes must be a sequence of sim.scene.Box")
+        if not all(isinstance(t, Target) for t in targets):
+            raise ValueError("targets must be a sequence of sim.scene.Target")
+        if self.tool is not None and not isinstance(self.tool, VacuumGripper):
+            raise ValueError(f"tool must be a VacuumGripper or None, got {self.tool!r}")
+        names = [b.name for b in boxes] + [t.name for t in targets]
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise ValueError(f"box and target names must be unique, repeated: {duplicates}")
+        object.__setattr__(self, "boxes", boxes)
+        object.__setattr__(self, "targets", targets)
+        for key in ("table_height", "pedestal_height", "pedestal_radius"):
+            object.__setattr__(self, key, _finite(getattr(self, key), key, 1, positive=True)[0])
+        if self.table_half is not None:
+            half = _finite(self.table_half, "table_half", 1, positive=True)[0]
+            object.__setattr__(self, "table_half", half)
+
+    def table_half_for(self, robot: RobotParams) -> float:
+        """Half side (m) of the table for ``robot``."""
+        return self.table_half if self.table_half is not None else 0.85 * robot.reach + 0.05
+
+    def base_height(self) -> float:
+        """Height (m) of the robot base above the floor."""
+        return self.table_height + self.pedestal_height
+
+    def with_objects(self, boxes=None, targets=None) -> Cell:
+        """A copy with other boxes and/or targets."""
+        return replace(
+            self,
+            boxes=self.boxes if boxes is None else tuple(boxes),
+            targets=self.targets if targets is None else tuple(targets),
+        )
+
+
+def pick_place_cell(robot: RobotParams = UR10E) -> Cell:
+    """The default cell: three boxes (small, medium, large) on the +x side of the base and
+    three targets on the -x side, at distances scaled by ``robot.reach``."""
+    k = robot.reach / UR10E.reach
+    boxes = (
+        Box("box_small", (0.05, 0.05, 0.05), 0.2, (0.55 * k, 0.35 * k), 0.0, (0.9, 0.3, 0.2, 1)),
+        Box("box_medium", (0.08, 0.08, 0.06), 0.6, (0.70 * k, 0.0), 0.3, (0.95, 0.7, 0.2, 1)),
+        Box("box_large", (0.12, 0.08, 0.1), 1.5, (0.55 * k, -0.35 * k), -0.2, (0.3, 0.5, 0.9, 1)),
+    )
+    targets = (
+        Target("target_a", (-0.55 * k, 0.35 * k), size=(0.09, 0.09)),
+        Target("target_b", (-0.70 * k, 0.0), size=(0.12, 0.12)),
+        Target("target_c", (-0.55 * k, -0.35 * k), size=(0.16, 0.12)),
+    )
+    return Cell(boxes=boxes, targets=targets)
+
+
+def empty_cell() -> Cell:
+    """Table, pedestal, robot and gripper; no boxes, no targets."""
+    return Cell()
+
+
+def weld_name(box: str) -> str:
+    """Name of the weld equality that grasps box ``box``."""
+    return f"grasp_{box}"
+
+
+def _yaw_quat(yaw: float) -> tuple[float, float, float, float]:
+    return (math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0))
+
+
+def _collides(kind: str) -> dict[str, str]:
+    contype, conaffinity = COLLISION_BITS[kind]
+    return {"contype": str(contype), "conaffinity": str(conaffinity)}
+
+
+def _camera_axes(pos: np.ndarray, lookat: np.ndarray) -> str:
+    """``xyaxes`` of a camera at ``pos`` looking at ``lookat`` with the world's z up."""
+    forward = (lookat - pos) / np.linalg.norm(lookat - pos)
+    x = np.cross(forward, (0.0, 0.0, 1.0))
+    x /= np.linalg.norm(x)
+    y = np.cross(x, forward)
+    return _vec(x, y)
+
+
+def _add_tool(wrist: ET.Element, robot: RobotParams, tool: VacuumGripper) -> None:
+    """The gripper body at the flange (DH frame 6, z out of the flange)."""
+    body = _sub(wrist, "body", name=TOOL_BODY, pos=_vec(0, 0, robot.d6), gravcomp="1")
+    z0, z1 = 0.0, tool.adapter_length
+    z2 = z1 + tool.stem_length
+    z3 = z2 + tool.cup_height
+    parts = [  # name, radius, from, to, share of the mass, rgba
+        ("vacuum_adapter", tool.adapter_radius, z0, z1, 0.7, "0.2 0.2 0.22 1"),
+        ("vacuum_stem", tool.stem_radius, z1, z2, 0.2, "0.6 0.6 0.62 1"),
+        (CUP_GEOM, tool.cup_radius, z2, z3, 0.1, "0.1 0.1 0.1 1"),
+    ]
+    for name, radius, a, b, share, rgba in parts:
+        _sub(
+            body,
+            "geom",
+            name=name,
+            type="cylinder",
+            fromto=_vec(0, 0, a, 0, 0, b),
+            size=_num(radius),
+            mass=_num(share * tool.mass),
+            rgba=rgba,
+            **_collides("robot"),
+        )
+
+
+def cell_mjcf(
+    robot: RobotParams = UR10E,
+    cell: Cell | None = None,
+    *,
+    timestep: float = 0.0005,
+    servo_bandwidth: float = SERVO_BANDWIDTH,
+) -> str:
+    """MJCF text of the work cell ``cell`` (default :func:`pick_place_cell`) with ``robot``.
+
+    ``timestep``: physics step (s); ``servo_bandwidth``: natural frequency (rad/s) of the
+    joint servo (:func:`models.mjcf.servo_gains`).
+    """
+    cell = pick_place_cell(robot) if cell is None else cell
+    if not isinstance(cell, Cell):
+        raise ValueError(f"cell must be a sim.scene.Cell, got {type(cell).__name__}")
+    timestep = _finite(timestep, "timestep", 1, positive=True)[0]
+    tcp = None if cell.tool is None else cell.tool.tcp_pose()
+    arm = robot_tree(robot, tcp=tcp, servo_bandwidth=servo_bandwidth)
+    table_top = cell.table_height
+    half = cell.table_half_for(robot)
+    base_z = cell.base_height()
+
+    root = ET.Element("mujoco", model=f"{robot.name}_pick_place")
+    _sub(root, "compiler", angle="radian", autolimits="true")
+    option = _sub(root, "option", timestep=_num(timestep), integrator="implicitfast")
+    _sub(option, "flag", multiccd="enable")  # several contacts between flat convex faces
+    visual = _sub(root, "visual")
+    _sub(visual, "global", offwidth="1920", offheight="1080")
+    _sub(visual, "quality", shadowsize="2048")
+    _sub(visual, "headlight", ambient="0.3 0.3 0.3", diffuse="0.4 0.4 0.4", specular="0 0 0")
+    root.append(arm.find("default"))
+    asset = arm.find("asset")
+    _sub(
+        asset,
+        "texture",
+        name="sky",
+        type="skybox",
+        builtin="gradient",
+        rgb1="0.55 0.68 0.8",
+        rgb2="0.1 0.12 0.15",
+        width="256",
+        height="256",
+    )
+    _sub(
+        asset,
+        "texture",
+        name="floor",
+        type="2d",
+        builtin="checker",
+        rgb1="0.32 0.34 0.36",
+        rgb2="0.26 0.28 0.3",
+        width="512",
+        height="512",
+    )
+    _sub(asset, "material", name="floor", texture="floor", texrepeat="8 8", reflectance="0.1")
+    _sub(asset, "material", name="table", rgba="0.62 0.5 0.38 1")
+    _sub(asset, "material", name="steel", rgba="0.45 0.47 0.5 1", specular="0.6")
+    root.append(asset)
+
+    world = _sub(root, "worldbody")
+    reach = robot.reach
+    _sub(
+        world,
+        "light",
+        name="key",
+        pos=_vec(1.5 * reach, -1.5 * reach, 3.0 * reach),
+        dir=_vec(-1, 1, -2),
+        directional="true",
+        castshadow="true",
+        diffuse="0.6 0.6 0.6",
+    )
+    _sub(
+        world,
+        "light",
+        name="fill",
+        pos=_vec(-reach, reach, 2.5 * reach),
+        dir="0.5 -0.5 -1",
+        directional="true",
+        castshadow="false",
+        diffuse="0.3 0.3 0.3",
+    )
+    env = _collides("environment")
+    _sub(world, "geom", name="floor", type="plane", size="0 0 0.05", material="floor", **env)
+    thickness = 0.04
+    _sub(
+        world,
+        "geom",
+        name="table",
+        type="box",
+        pos=_vec(0, 0, table_top - thickness / 2),
+        size=_vec(half, half, thickness / 2),
+        material="table",
+        **env,
+    )
+    leg = 0.04
+    for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
+        _sub(
+            world,
+            "geom",
+            name=f"table_leg_{i}",
+            type="box",
+            pos=_vec(sx * (half - 2 * leg), sy * (half - 2 * leg), (table_top - thickness) / 2),
+            size=_vec(leg, leg, (table_top - thickness) / 2),
+            material="steel",
+            **env,
+        )
+    _sub(
+        world,
+        "geom",
+        name="pedestal",
+        type="cylinder",
+        fromto=_vec(0, 0, table_top, 0, 0, base_z),
+        size=_num(cell.pedestal_radius),
+        material="steel",
+        **env,
+    )
+    lookat = np.array([0.0, 0.0, table_top + 0.15 * reach])
+    cam = lookat + 1.9 * reach * np.array([0.45, -0.75, 0.5])
+    _sub(world, "camera", name=CAMERA, pos=_vec(cam), xyaxes=_camera_axes(cam, lookat), fovy="45")
+
+    base = arm.find("worldbody/body[@name='base']")
+    base.set("pos", _vec(0, 0, base_z))
+    world.append(base)
+    if cell.tool is not None:
+        _add_tool(base.find(".//body[@name='wrist_3_link']"), robot, cell.tool)
+
+    for box in cell.boxes:
+        body = _sub(
+            world,
+            "body",
+            name=box.name,
+            pos=_vec(box.xy[0], box.xy[1], table_top + box.size[2] / 2),
+            quat=_vec(_yaw_quat(box.yaw)),
+        )
+        _sub(body, "freejoint", name=box.name)
+        _sub(
+            body,
+            "geom",
+            name=box.name,
+            type="box",
+            size=_vec(np.array(box.size) / 2),
+            mass=_num(box.mass),
+            rgba=_vec(box.rgba),
+            **_collides("object"),
+        )
+    for target in cell.targets:
+        _sub(
+            world,
+            "site",
+            name=target.name,
+            type="box",
+            pos=_vec(target.xy[0], target.xy[1], table_top),
+            quat=_vec(_yaw_quat(target.yaw)),
+            size=_vec(np.array(target.size) / 2, 0.002),
+            rgba="0.2 0.8 0.3 0.8",
+            group="0",
+        )
+
+    root.append(arm.find("actuator"))
+    if cell.tool is not None and cell.boxes:
+        equality = _sub(root, "equality")
+        for box in cell.boxes:
+            _sub(
+                equality,
+                "weld",
+                name=weld_name(box.name),
+                body1=TOOL_BODY,
+                body2=box.name,
+                active="false",
+                solref=_vec(WELD_SOLREF),
+            )
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def write_scene_asset() -> Path:
+    """Write the default UR10e cell to ``models/mjcf/scene_pick_place.xml`` (for viewers:
+    ``python -m mujoco.viewer --mjcf=models/mjcf/scene_pick_place.xml``)."""
+    path = asset_path("scene_pick_place")
+    path.write_text(cell_mjcf(UR10E))
+    return path

@@ -1,0 +1,86 @@
+"""The mink adapters on the UR10e MJCF, through mink.solve_ik."""
+
+import math
+
+import mink
+import mujoco
+import numpy as np
+import pytest
+
+import controller
+import models
+from controller.mink import ElbowLimit, Q2ModelLimit, ShoulderLimit, SingularityLimit, WristLimit
+from models.mjcf import robot_mjcf
+from tests.controller.helpers import min_distances
+
+R = models.UR10E
+Q0 = np.array([0.3, -1.3, 1.6, -1.9, -1.57, 0.2])
+
+
+@pytest.fixture(scope="module")
+def model():
+    return mujoco.MjModel.from_xml_string(robot_mjcf(R))
+
+
+def _run(model, target_q, limits, seconds=3.0, dt=0.002):
+    cfg = mink.Configuration(model)
+    cfg.update(Q0.copy())
+    data = mujoco.MjData(model)
+    data.qpos[:6] = target_q
+    mujoco.mj_kinematics(model, data)
+    site = model.site("flange").id
+    T = np.eye(4)
+    T[:3, :3] = data.site_xmat[site].reshape(3, 3)
+    T[:3, 3] = data.site_xpos[site]
+    task = mink.FrameTask("flange", "site", position_cost=1.0, orientation_cost=1.0)
+    task.set_target(mink.SE3.from_matrix(T))
+    speeds = {name: R.qd_max[i] for i, name in enumerate(controller.mink.UR_JOINT_NAMES)}
+    base = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, speeds)]
+    qs = [cfg.q[:6].copy()]
+    for _ in range(int(seconds / dt)):
+        v = mink.solve_ik(cfg, [task], dt, "daqp", damping=1e-6, limits=base + limits)
+        cfg.integrate_inplace(v, dt)
+        qs.append(cfg.q[:6].copy())
+    return np.array(qs)
+
+
+def test_one_line_adds_wrist_avoidance(model):
+    q_sing = Q0.copy()
+    q_sing[4] = 0.0  # a wrist-singular target
+    plain = min_distances(R, _run(model, q_sing, []))
+    guarded = min_distances(R, _run(model, q_sing, [SingularityLimit(model, R)]))
+    assert plain["wrist_deg"] < 1.0  # mink alone drives into the wrist singularity
+    assert guarded["wrist_deg"] >= 4.0 - 1e-3
+
+
+def test_rows_equal_the_controllers_barrier_rows_times_dt(model):
+    cfg = mink.Configuration(model)
+    q = np.array([0.2, -1.0, 0.3, -1.0, 0.2, 0.0])  # near the elbow and wrist thresholds
+    cfg.update(q)
+    lim = SingularityLimit(model, R)
+    con = lim.compute_qp_inequalities(cfg, 0.01)
+    bs = controller.BarrierSet(R, controller.BarrierConfig(), 0.01, False)
+    G, h = np.zeros((4, 6)), np.zeros(4)
+    values, grads = bs.margins(q)
+    bs.rows_at(q.tolist(), values, grads, [0.0] * 6, lambda: np.zeros(6), G, h)
+    on = h < 1e19
+    assert np.allclose(con.G, G[on]) and np.allclose(con.h, h[on] * 0.01)
+    assert lim.names == ("elbow", "wrist", "shoulder")
+
+
+def test_single_barrier_limits(model):
+    assert ElbowLimit(model, R).names == ("elbow",)
+    assert WristLimit(model, R).names == ("wrist",)
+    assert ShoulderLimit(model, R).names == ("shoulder",)
+    assert Q2ModelLimit(model, R).names == ("q2_model",)
+    q_sing = Q0.copy()
+    q_sing[2] = math.radians(1.0)  # nearly stretched elbow target
+    d = min_distances(R, _run(model, q_sing, [ElbowLimit(model, R)], seconds=2.0))
+    assert d["elbow_deg"] >= 4.0 - 1e-3
+
+
+def test_bad_arguments(model):
+    with pytest.raises(ValueError, match="joint"):
+        SingularityLimit(model, R, joint_names=("a", "b", "c", "d", "e", "f"))
+    with pytest.raises(ValueError, match="robot"):
+        SingularityLimit(model, "ur10e")
