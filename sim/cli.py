@@ -18,6 +18,7 @@ COMMANDS = {
     "study": "sim.commands.study",
     "bench-models": "sim.commands.bench_models",
     "paths": "sim.commands.paths",
+    "pick-place": "sim.commands.pick_place",
 }
 
 

@@ -1,0 +1,71 @@
+"""Figures of the closed-loop evaluation (matplotlib, Agg backend, no pyplot state)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from models import singularities
+from models.robots import RobotParams
+
+__all__ = ["plot_run", "plot_controllers"]
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    FigureCanvasAgg(fig)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def plot_run(trace: dict, robot: RobotParams, path: Path, title: str = "") -> Path:
+    """Margins (elbow and wrist angle to a multiple of pi in deg, |S| in m) and joint speeds
+    over the limit, over time, for one run's ``trace`` (t, q, qd)."""
+    t, q, qd = np.asarray(trace["t"]), np.asarray(trace["q"]), np.asarray(trace["qd"])
+    m = singularities.margins(q, robot)
+    fig = Figure(figsize=(9, 6.5))
+    ax1, ax2, ax3 = fig.subplots(3, 1, sharex=True)
+    for name, col in (("elbow", 2), ("wrist", 4)):
+        ax1.plot(t, np.degrees(np.abs(np.arcsin(np.sin(q[:, col])))), label=name)
+    ax1.axhline(2.0, color="r", ls="--", lw=1, label="band (2 deg)")
+    ax1.set_ylabel("angle to singular (deg)")
+    ax1.set_ylim(bottom=0)
+    ax1.legend(loc="upper right", fontsize=8)
+    ax2.plot(t, np.abs(m["shoulder"]), label="|S| structural shoulder")
+    ax2.plot(
+        t, np.abs(m["shoulder_decoupled"]), label="|a2 c2 + a3 c23| (paper's q2 set)", alpha=0.7
+    )
+    ax2.axhline(singularities.BANDS["shoulder"], color="r", ls="--", lw=1, label="band (0.02 m)")
+    ax2.set_ylabel("distance (m)")
+    ax2.set_ylim(bottom=0)
+    ax2.legend(loc="upper right", fontsize=8)
+    ratio = np.abs(qd) / np.array(robot.qd_max)
+    for j in range(robot.dof):
+        ax3.plot(t, ratio[:, j], lw=0.8, label=f"q{j + 1}")
+    ax3.axhline(1.0, color="r", ls="--", lw=1)
+    ax3.set_ylabel("|qd| / qd_max")
+    ax3.set_xlabel("time (s)")
+    ax3.legend(loc="upper right", fontsize=7, ncol=6)
+    if title:
+        ax1.set_title(title)
+    return _save(fig, path)
+
+
+def plot_controllers(summary: dict, path: Path) -> Path:
+    """Success rate and mean cycle time per controller, from the pick-place summary."""
+    names = list(summary)
+    success = [100.0 * summary[n]["success_rate"] for n in names]
+    cycle = [summary[n]["mean_cycle_time_s"] or 0.0 for n in names]
+    fig = Figure(figsize=(8, 3.5))
+    ax1, ax2 = fig.subplots(1, 2)
+    ax1.bar(names, success, color="tab:green")
+    ax1.set_ylabel("success (%)")
+    ax1.set_ylim(0, 105)
+    ax2.bar(names, cycle, color="tab:blue")
+    ax2.set_ylabel("mean cycle time (s)")
+    for ax in (ax1, ax2):
+        ax.tick_params(axis="x", labelrotation=20, labelsize=8)
+    return _save(fig, path)
