@@ -15,7 +15,9 @@ __all__ = ["main", "CliError"]
 
 #: subcommand name -> module implementing it
 COMMANDS = {
+    "demo": "sim.commands.demo",
     "study": "sim.commands.study",
+    "bench": "sim.commands.bench",
     "bench-models": "sim.commands.bench_models",
     "paths": "sim.commands.paths",
     "pick-place": "sim.commands.pick_place",

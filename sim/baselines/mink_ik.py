@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import warnings
+
 import mink
 import mujoco
 import numpy as np
+from qpsolvers.warnings import SparseConversionWarning
 
 from models.mjcf import robot_mjcf
 from models.robots import RobotParams
@@ -50,14 +53,16 @@ class MinkBaseline:
         self.configuration.update(np.asarray(q, dtype=float))
         self.task.set_target(mink.SE3.from_matrix(np.asarray(target_pose, dtype=float)))
         try:
-            return mink.solve_ik(
-                self.configuration,
-                [self.task],
-                self.dt,
-                self.solver,
-                damping=self.damping,
-                limits=self.limits,
-            )
+            with warnings.catch_warnings():  # qpsolvers converts mink's dense matrices for OSQP
+                warnings.simplefilter("ignore", SparseConversionWarning)
+                return mink.solve_ik(
+                    self.configuration,
+                    [self.task],
+                    self.dt,
+                    self.solver,
+                    damping=self.damping,
+                    limits=self.limits,
+                )
         except mink.exceptions.NoSolutionFound:
             self.failures += 1
             return np.zeros(self.robot.dof)

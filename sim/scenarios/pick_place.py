@@ -238,8 +238,17 @@ def _yaw_error_deg(yaw: float, goal: float, square: bool) -> float:
 class _Runner:
     """Drives one controller on one plant through the moves, recording every step."""
 
-    def __init__(self, plant: Plant, ctl, rec: RunRecorder, limits: CartesianLimits, trace: bool):
+    def __init__(
+        self,
+        plant: Plant,
+        ctl,
+        rec: RunRecorder,
+        limits: CartesianLimits,
+        trace: bool,
+        on_step=None,
+    ):
         self.plant, self.ctl, self.rec, self.limits = plant, ctl, rec, limits
+        self.on_step = on_step
         self.reference = plant.tcp_pose
         self.trace = {"t": [], "q": [], "qd": [], "err": []} if trace else None
         self._clock = time.perf_counter_ns
@@ -258,6 +267,8 @@ class _Runner:
             self.trace["qd"].append(np.array(qd))
             self.trace["err"].append(err)
         plant.step(qd)
+        if self.on_step is not None:
+            self.on_step(plant)
         return err
 
     def move_to(self, goal: np.ndarray, tol: float = _TRACK_TOL, slow: bool = False) -> bool:
@@ -300,8 +311,13 @@ def run_pick_place(
     robot: RobotParams = UR10E,
     n_objects: int = 3,
     trace: bool = False,
+    on_step=None,
 ) -> PickPlaceResult:
-    """One seeded pick-and-place run of ``controller`` on the MuJoCo plant."""
+    """One seeded pick-and-place run of ``controller`` on the MuJoCo plant.
+
+    ``trace``: keep the time series (t, q, qd, err) for plots; ``on_step(plant)``: called
+    after every control period (e.g. to render frames).
+    """
     (controller,) = resolve_names([controller])
     cell, tasks = generate_tasks(seed, robot, n_objects)
     plant = Plant.from_robot(robot, cell)
@@ -311,7 +327,7 @@ def run_pick_place(
     ctl = make_controller(controller, robot, plant.dt, tcp_offset=tcp)
     rec = RunRecorder(robot, plant.dt)
     rec.start(np.zeros(6))
-    run = _Runner(plant, ctl, rec, CartesianLimits(), trace)
+    run = _Runner(plant, ctl, rec, CartesianLimits(), trace, on_step)
     z_table = _top_of_table(cell)
     objects = []
     for task in tasks:
