@@ -53,8 +53,9 @@ class MinkBaseline:
         self.configuration.update(np.asarray(q, dtype=float))
         self.task.set_target(mink.SE3.from_matrix(np.asarray(target_pose, dtype=float)))
         try:
-            with warnings.catch_warnings():  # qpsolvers converts mink's dense matrices for OSQP
+            with warnings.catch_warnings():  # qpsolvers' and osqp's notes on every OSQP call
                 warnings.simplefilter("ignore", SparseConversionWarning)
+                warnings.simplefilter("ignore", PendingDeprecationWarning)
                 return mink.solve_ik(
                     self.configuration,
                     [self.task],

@@ -1,0 +1,18 @@
+"""Control-step latency: ours (every QP backend) beside mink solve_ik, in one process.
+
+    python examples/latency_benchmark.py [--steps 10000]
+
+Same numbers as ``spherify bench --no-loop``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from sim.latency import format_rows, run_latency_benchmark
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=10_000)
+    args = parser.parse_args()
+    print(format_rows(run_latency_benchmark(steps=args.steps)))
