@@ -20,6 +20,7 @@ from dataclasses import replace
 import mink
 import numpy as np
 
+from models.mjcf import JOINT_NAMES
 from models.robots import RobotParams
 
 from .barriers import BarrierSet
@@ -35,14 +36,7 @@ __all__ = [
 ]
 
 #: Joint names of the UR arm in ``models.mjcf`` (and in Universal Robots' URDF).
-UR_JOINT_NAMES = (
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-)
+UR_JOINT_NAMES = JOINT_NAMES
 
 
 class SingularityLimit(mink.Limit):
