@@ -144,7 +144,7 @@ class DecoupledModel(KinematicModel):
 
     # -- determinants, closed form ------------------------------------------------------------
     def det_j11(self, q) -> np.ndarray:
-        """det J11 = -a2 a3 sin q3 (a2 cos q2 + a3 cos(q2 + q3)) (m^2), Eq. 13."""
+        """det J11 = -a2 a3 sin q3 (a2 cos q2 + a3 cos(q2 + q3)) (m^3), Eq. 13."""
         q = self._q(q)
         r = self.robot
         q2, q3 = q[..., 1], q[..., 2]
@@ -155,5 +155,5 @@ class DecoupledModel(KinematicModel):
         return -np.sin(self._q(q)[..., 4])
 
     def det(self, q) -> np.ndarray:
-        """det J = det J11 det J22 (m^2), Eq. 11."""
+        """det J = det J11 det J22 (m^3), Eq. 11."""
         return self.det_j11(q) * self.det_j22(q)
