@@ -152,10 +152,10 @@ def _fit(basis: np.ndarray, y: np.ndarray) -> tuple[list[float], float]:
 
 
 def fit_det_j11(robot: RobotParams, rng: np.random.Generator, samples: int = 2000) -> dict:
-    """Eq. 13: coefficients (m^2) of ``det J11`` on {c2 s3, s2, c3^2 s2, c2 c3 s3}.
+    """Eq. 13: coefficients (m^3) of ``det J11`` on {c2 s3, s2, c3^2 s2, c2 c3 s3}.
 
     Fitted to ``numpy.linalg.det(DecoupledModel.j11(q))`` over uniform random ``q``; the
-    residual (m^2) shows the basis is complete. ``closed_form`` is the expansion of
+    residual (m^3) shows the basis is complete. ``closed_form`` is the expansion of
     ``-a2 a3 s3 (a2 c2 + a3 c23)``: (-a2^2 a3, a2 a3^2, -a2 a3^2, -a2 a3^2).
     """
     Q = _uniform(rng, robot, samples)
@@ -189,7 +189,7 @@ def fit_det_j22(robot: RobotParams, rng: np.random.Generator, samples: int = 200
 
 
 def _eq11_residual(robot: RobotParams, rng: np.random.Generator, samples: int = 2000) -> float:
-    """max |det J - det J11 det J22| (m^2) of the block Jacobian (Eq. 11)."""
+    """max |det J - det J11 det J22| (m^3) of the block Jacobian (Eq. 11)."""
     dec = DecoupledModel(robot)
     Q = _uniform(rng, robot, samples)
     prod = np.linalg.det(dec.j11(Q)) * np.linalg.det(dec.j22(Q))
@@ -260,7 +260,7 @@ def case_statistics(Q: np.ndarray, robot: RobotParams, delta0: float = DELTA0) -
 
     Per model (``dec``, ``ros``, ``dh``): ``match_pct``, the share (%) with
     ``|det J| < delta0``, and ``mean``, ``std`` (population), ``max``, ``min`` of det J
-    (Dec: the block Jacobian of (p_B, orientation), m^2; ROS, DH: the flange Jacobian, m^2).
+    (Dec: the block Jacobian of (p_B, orientation), m^3; ROS, DH: the flange Jacobian, m^3).
     ``pairs``: both models singular (%); ``all_pct``: all three; ``boundary_pct``,
     ``shoulder_pct`` (|S| < SHOULDER_TOL) and ``shoulder_band_pct`` (|S| < 0.02 m): see the
     module docstring.

@@ -83,7 +83,7 @@ def _q2_curves(ax, robot: RobotParams) -> list:
 
 
 def fig3_det_j11_mesh(robot: RobotParams, n: int) -> Figure:
-    """Fig. 3: det J11 (m^2) over (q2, q3) in [-pi, pi]^2, 3D surface."""
+    """Fig. 3: det J11 (m^3) over (q2, q3) in [-pi, pi]^2, 3D surface."""
     X, Y, Q = _grid_configs(n, 1, 2)
     det = np.linalg.det(DecoupledModel(robot).j11(Q)).reshape(X.shape)
     fig = Figure(figsize=(7.0, 5.5))
@@ -91,7 +91,7 @@ def fig3_det_j11_mesh(robot: RobotParams, n: int) -> Figure:
     ax.plot_surface(X, Y, det, cmap="viridis", rcount=129, ccount=129, linewidth=0)
     ax.set_xlabel("q2 (rad)")
     ax.set_ylabel("q3 (rad)")
-    ax.set_zlabel("det J11 (m²)")
+    ax.set_zlabel("det J11 (m³)")
     ax.set_title(f"Fig. 3: det J11 = f(q2, q3), {robot.name}")
     return fig
 

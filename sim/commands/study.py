@@ -112,12 +112,12 @@ def _determinants(det: dict, paper: dict | None) -> list[str]:
     p13 = paper["eq13"] if paper else (None,) * 4
     p16 = paper["eq16"] if paper else (None,) * 2
     lines = [
-        "Eq. 13  det J11 (m^2): least squares on numpy.linalg.det(J11) over random q",
+        "Eq. 13  det J11 (m^3): least squares on numpy.linalg.det(J11) over random q",
         f"  {'term':<24}{'ours':>12}{'closed form':>14}{'paper':>8}",
     ]
     for term, ours, exact, p in zip(eq13["basis"], eq13["fit"], eq13["closed_form"], p13):
         lines.append(f"  {term:<24}{ours:>+12.7f}{exact:>+14.7f}{_num(p, 8, '+.2f')}")
-    lines.append(f"  max residual {eq13['max_residual']:.1e} m^2 (the basis is complete)")
+    lines.append(f"  max residual {eq13['max_residual']:.1e} m^3 (the basis is complete)")
     lines += [
         "Eq. 16  det J22: least squares on numpy.linalg.det(J22) over random q",
         f"  {'term':<24}{'ours':>12}{'Eq. 17':>14}{'paper':>12}",
@@ -125,7 +125,7 @@ def _determinants(det: dict, paper: dict | None) -> list[str]:
     for term, ours, exact, p in zip(eq16["basis"], eq16["fit"], eq16["closed_form"], p16):
         lines.append(f"  {term:<24}{ours:>+12.3g}{exact:>+14.1f}{_num(p, 12, '+.4g')}")
     lines.append(f"  max residual {eq16['max_residual']:.1e}: det J22 = -sin q5")
-    lines.append(f"Eq. 11  max |det J - det J11 det J22| = {det['eq11_max_residual']:.1e} m^2")
+    lines.append(f"Eq. 11  max |det J - det J11 det J22| = {det['eq11_max_residual']:.1e} m^3")
     return lines
 
 
@@ -159,7 +159,7 @@ def _table(ours: dict, paper: dict | None) -> list[str]:
     if paper:
         lines.append(f"  {'  paper':<13}" + "".join(_num(v, 8, ".2f") for v in _shares(paper)))
     lines.append(
-        f"  {'det J (m^2)':<19}" + "".join(f"{h:>11}" for h in ("mean", "std", "max", "min"))
+        f"  {'det J (m^3)':<19}" + "".join(f"{h:>11}" for h in ("mean", "std", "max", "min"))
     )
     for key, name in _NAMES.items():
         rows = [("ours", ours[key])] + ([("paper", paper[key])] if paper else [])
