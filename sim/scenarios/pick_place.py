@@ -8,7 +8,8 @@ waypoint, tracked by the controller at the plant's rate (500 Hz). The tasks are 
 include the transfers that Jacobian controllers fail on:
 
 * ``opposite``: box and target on opposite sides of the base, the straight transfer line
-  passing 0.05-0.3 m from the base axis (the structural shoulder singularity);
+  passing 0.05-0.3 m (UR10e; scaled by reach) from the base axis (the structural shoulder
+  singularity);
 * ``reach``: target at 90-96 % of the horizontal reach at table height (elbow stretched);
 * ``scan``: on the way, the part is shown to a side scanner with the tool nearly
   horizontal, 6-10 deg from the wrist-singular orientation (joint-6 axis along the joint-4
@@ -146,7 +147,8 @@ def generate_tasks(
             r_box = rng.uniform(0.45, 0.7) * reach
             if kind == "opposite":
                 r_tgt = rng.uniform(0.45, 0.7) * reach
-                d = rng.uniform(0.05, 0.3)  # closest approach of the line to the base axis
+                # closest approach of the transfer line to the base axis (m), scaled by reach
+                d = rng.uniform(0.05, 0.3) * robot.reach / UR10E.reach
                 a_tgt = a_box + math.pi + rng.choice([-1.0, 1.0]) * _gap(r_box, r_tgt, d)
             elif kind == "reach":
                 r_tgt, a_tgt = rng.uniform(0.90, 0.96) * reach, rng.uniform(-math.pi, math.pi)
@@ -357,7 +359,9 @@ def run_pick_place(
         q_ref[0] = math.atan2(-box.xy[1], -box.xy[0])  # facing the box, in (-pi, pi]
         q_above = ik.nearest(above_grasp @ np.linalg.inv(tcp), robot, q_ref)
         reached = q_above is not None and run.move_joints_to(q_above)
-        reached &= run.move_to(grasp, slow=True)
+        # Arrive within 0.8 mm: the reference is 1 mm above the box and the cup seals
+        # within 2 mm, so a controller that lags there gets no grasp.
+        reached &= run.move_to(grasp, tol=0.0008, slow=True)
         held = plant.grasp() == box.name
         run.hold(0.05)
         run.move_to(lifted, tol=0.01)

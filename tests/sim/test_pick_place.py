@@ -21,7 +21,7 @@ def test_generator_makes_the_hard_transfers():
         a, b = np.array(opp.box.xy), np.array(opp.target.xy)
         # the straight transfer line passes within 0.3 m of the base axis
         dist = abs(a[0] * b[1] - a[1] * b[0]) / np.linalg.norm(b - a)
-        assert 0.05 - 1e-9 <= dist <= 0.3 + 1e-9 and np.dot(a, b) < 0.0
+        assert 0.05 - 1e-9 <= dist <= 0.3 + 1e-9 and np.dot(a, b) < 0.0  # UR10e: no scaling
         # the reach target is farther out than any box
         assert np.hypot(*kinds["reach"].target.xy) > max(np.hypot(*t.box.xy) for t in tasks)
         # the scan pose puts the wrist 6-10 deg from its singularity on the home branch
