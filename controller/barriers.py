@@ -37,6 +37,7 @@ from models import singularities
 from models.robots import RobotParams
 
 from .config import BarrierConfig
+from .qp.base import INF
 
 __all__ = ["BarrierSet", "BARRIER_NAMES"]
 
@@ -73,7 +74,10 @@ class BarrierSet:
             "q2_model": math.radians(config.q2_model_deg),
         }
         self.names = tuple(n for n in BARRIER_NAMES if on[n])
-        self._spec = [(n, _ROW[n], _COLS[n], thresholds[n], _ANGULAR.get(n)) for n in self.names]
+        self._spec = [
+            (k, n, _ROW[n], _COLS[n], thresholds[n], _ANGULAR.get(n))
+            for k, n in enumerate(self.names)
+        ]
         self.m = len(BARRIER_NAMES)  # fixed row count: QP workspaces keep their sizes
         # The fastest approach along a margin's gradient g is sum |g_c| qd_max_c: a row whose
         # bound exceeds it cannot be active and is left out.
@@ -84,53 +88,88 @@ class BarrierSet:
         """Forget the sides held so far."""
         self.sides: dict[str, float] = {}
 
-    def margins(self, q: np.ndarray):
-        """Values (5 floats) and gradients (5 rows of 6 floats) of every margin at ``q``."""
+    def margins(self, q):
+        """Values (5 floats) and gradients (5 rows of 6 floats) of every margin at ``q`` (6
+        joint angles, rad: floats or an array)."""
         if self.method == "exact":
-            return singularities.margins_with_gradients_floats(q.tolist(), self.robot)
+            q = q.tolist() if isinstance(q, np.ndarray) else q
+            return singularities.margins_with_gradients_floats(q, self.robot)
         values, grads = singularities.margins_with_gradients(q, self.robot, self.method)
         return values.tolist(), grads.tolist()
 
     def rows_at(self, q: list, values, grads, qd_prev: list, task_velocity, G, h):
         """Fill ``G`` (m, 6) and ``h`` (m,) in place; return the names inside a threshold.
 
+        Arguments as for :meth:`rows`; rows that cannot bind are zero with ``h = 1e20``.
+        """
+        on, inside = self.rows(q, values, grads, qd_prev, task_velocity)
+        G.fill(0.0)
+        h.fill(INF)
+        for k, row, bound, _ in on:
+            G[k] = row
+            h[k] = bound
+        return inside
+
+    def rows(self, q: list, values, grads, qd_prev: list, task_velocity):
+        """The rows that can bind this step, and the names inside a threshold.
+
         ``q``: joint angles (6 floats, rad); ``values``, ``grads``: from :meth:`margins`;
         ``qd_prev``: the previous command (6 floats, rad/s); ``task_velocity``: a callable
-        giving the unconstrained task velocity (rad/s), called only when needed.
+        giving the unconstrained task velocity (rad/s), called only when needed. Returns
+        ``(on, inside)``: ``on`` lists ``(k, row, bound, joint)`` for the rows ``row . qd <=
+        bound`` (row k of ``G``: 6 floats; bound in rad/s times ``|grad|``; ``joint``: the
+        only nonzero column of an elbow or wrist row, else ``None``).
         """
-        rows = [[0.0] * 6 for _ in range(self.m)]
-        rhs = [1e20] * self.m
-        inside = []
-        dt, gain, a_b, a_r = self.dt, self.gain, self.a_b, self.a_r
-        for k, (name, row, cols, m_min, joint) in enumerate(self._spec):
-            if joint is None:
+        on, inside = [], []
+        sides = self.sides
+        gain, two_a_b, v_max = self.gain, 2.0 * self.a_b, self._v_max
+        a_r, a_r_dt = self.a_r, self.a_r * self.dt
+        for k, name, row, cols, m_min, joint in self._spec:
+            if joint is None:  # shoulder, q2_model: gradient in the q2..q4 columns only
                 m, g = values[row], grads[row]
-            else:  # signed angle to the nearest multiple of pi
-                m = math.asin(max(-1.0, min(1.0, values[row])))
-                g = [0.0] * 6
-                g[joint] = 1.0 if math.cos(q[joint]) >= 0.0 else -1.0
-            gn = math.sqrt(sum(g[c] * g[c] for c in cols))
-            if gn < 1e-9:
-                continue  # the margin is at an extremum: nothing to guard this step
-            if abs(m) >= m_min:
-                side = self.sides[name] = 1.0 if m > 0.0 else -1.0
+                g1, g2, g3 = g[1], g[2], g[3]
+                gn = math.sqrt(g1 * g1 + g2 * g2 + g3 * g3)
+                if gn < 1e-9:
+                    continue  # the margin is at an extremum: nothing to guard this step
+            else:  # signed angle to the nearest multiple of pi, gradient +-1 on its joint
+                s = values[row]
+                m = math.asin(s if -1.0 < s < 1.0 else (1.0 if s >= 1.0 else -1.0))
+                g_joint = 1.0 if math.cos(q[joint]) >= 0.0 else -1.0
+                gn = 1.0
+            if m >= m_min or -m >= m_min:
+                side = sides[name] = 1.0 if m > 0.0 else -1.0
             else:
                 inside.append(name)
-                side = self.sides.get(name)
+                side = sides.get(name)
                 if side is None:
+                    if joint is not None:
+                        g = [0.0] * 6
+                        g[joint] = g_joint
                     qd_task = task_velocity().tolist()
                     ahead = m + _LOOKAHEAD * sum(g[c] * qd_task[c] for c in cols)
-                    side = self.sides[name] = 1.0 if (ahead if ahead != 0.0 else m) >= 0 else -1.0
+                    side = sides[name] = 1.0 if (ahead if ahead != 0.0 else m) >= 0 else -1.0
             d = (side * m - m_min) / gn
             if d >= 0.0:
-                allowed = gn * min(gain * d, math.sqrt(2.0 * a_b * d))
-                if allowed >= sum(abs(g[c]) * self._v_max[c] for c in cols):
+                rate, brake = gain * d, math.sqrt(two_a_b * d)
+                allowed = gn * (brake if brake < rate else rate)
+                if joint is None:
+                    reach = abs(g1) * v_max[1] + abs(g2) * v_max[2] + abs(g3) * v_max[3]
+                else:
+                    reach = v_max[joint]
+                if allowed >= reach:
                     continue  # no command within the speed limits can reach the bound
             else:
-                allowed = -gn * min(-gain * d, _ESCAPE)
-            u_prev = -side * sum(g[c] * qd_prev[c] for c in cols)
-            rows[k] = [-side * x for x in g]
-            rhs[k] = max(allowed, u_prev - gn * a_r * dt)
-        G[:] = rows
-        h[:] = rhs
-        return inside
+                rate = -gain * d
+                allowed = -gn * (_ESCAPE if _ESCAPE < rate else rate)
+            # Relaxed to what the acceleration bound allows from the previous command.
+            if joint is None:
+                u_prev = -side * (g1 * qd_prev[1] + g2 * qd_prev[2] + g3 * qd_prev[3])
+                braked = u_prev - gn * a_r * self.dt
+                G_row = [-side * x for x in g]
+            else:
+                u_prev = -side * (g_joint * qd_prev[joint])
+                braked = u_prev - a_r_dt
+                G_row = [0.0] * 6
+                G_row[joint] = -side * g_joint
+            on.append((k, G_row, braked if braked > allowed else allowed, joint))
+        return on, inside

@@ -10,11 +10,15 @@ where ``v_des`` is the target's feed-forward twist plus a proportional correctio
 pose error, and ``J`` is the TCP Jacobian (task "tcp") or the paper's block Jacobian of
 (B, orientation) (task "decoupled", Eq. 10). The solution is checked against every bound
 and row; a failed solve or check gives the maximal deceleration within the bounds instead.
+
+The step works on Python floats and builds numpy arrays only for the QP (a numpy call costs
+about a microsecond, a float operation tens of nanoseconds).
 """
 
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 
@@ -24,9 +28,10 @@ from .barriers import BarrierSet
 from .config import ControllerConfig
 from .joint_bounds import JointBounds
 from .qp import make_backend
+from .qp.base import INF
 from .smoothing import JerkLimiter
 from .status import ControllerStatus
-from .target import Target, as_target
+from .target import Target, parse_target
 from .ur_kinematics import UrKinematics
 
 __all__ = ["SingularityAwareController", "rotation_error"]
@@ -34,25 +39,35 @@ __all__ = ["SingularityAwareController", "rotation_error"]
 _Q_TOL = 1e-6  # rad: measured q may sit this far outside the limits before it is an error
 _BOX_TOL = 1e-7  # rad/s: solver tolerance accepted on the box before clipping
 _ROW_TOL = 1e-7  # rad/s (the rows are scaled as joint-space speeds times |grad|)
+# Python floats into the reused float64 buffers (struct is the cheapest copy).
+_PACK_18 = struct.Struct("18d").pack_into
+_PACK_42 = struct.Struct("42d").pack_into
 
 
-def rotation_error(R_target: np.ndarray, R: np.ndarray) -> tuple[float, float, float]:
+def rotation_error(R_target, R) -> tuple[float, float, float]:
     """Rotation vector (rad, base frame) of ``R_target R^T``: the angular error to close."""
-    E = R_target @ R.T
-    vx = 0.5 * (E[2, 1] - E[1, 2])
-    vy = 0.5 * (E[0, 2] - E[2, 0])
-    vz = 0.5 * (E[1, 0] - E[0, 1])
+    return _rotation_vector((R_target @ R.T).tolist())
+
+
+def _rotation_vector(E: list) -> tuple[float, float, float]:
+    """Rotation vector (rad) of the rotation ``E`` (3 rows of 3 floats)."""
+    (e00, e01, e02), (e10, e11, e12), (e20, e21, e22) = E
+    vx = 0.5 * (e21 - e12)
+    vy = 0.5 * (e02 - e20)
+    vz = 0.5 * (e10 - e01)
     s = math.sqrt(vx * vx + vy * vy + vz * vz)
-    c = 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
+    c = 0.5 * (e00 + e11 + e22 - 1.0)
     angle = math.atan2(s, c)
     if s > 1e-6 or c > 0.0:
         k = angle / s if s > 1e-12 else 1.0
         return vx * k, vy * k, vz * k
     # Half a turn: the axis is the column of (E + I) / 2 with the largest norm.
-    B = 0.5 * (E + np.eye(3))
-    i = int(np.argmax(np.diag(B)))
-    axis = B[:, i] / math.sqrt(max(B[i, i], 1e-300))
-    return tuple(float(a) * angle for a in axis)
+    B = [
+        [0.5 * (v + (1.0 if i == j else 0.0)) for j, v in enumerate(row)] for i, row in enumerate(E)
+    ]
+    i = max(range(3), key=lambda n: B[n][n])
+    scale = math.sqrt(max(B[i][i], 1e-300))
+    return tuple(B[n][i] / scale * angle for n in range(3))
 
 
 def _clip_norm(x: float, y: float, z: float, limit: float):
@@ -82,9 +97,7 @@ class SingularityAwareController:
             raise ValueError(f"config must be a ControllerConfig, got {type(config).__name__}")
         self.robot, self.dt, self.config = robot, float(dt), config
         self._decoupled = config.task == "decoupled"
-        tool = config.tcp_offset_matrix()
-        self._tool_R, self._tool_p = tool[:3, :3], tool[:3, 3]
-        self.kinematics = UrKinematics(robot, tool)
+        self.kinematics = UrKinematics(robot, config.tcp_offset_matrix())
         self.bounds = JointBounds(
             robot, self.dt, math.radians(config.joint_margin_deg), config.speed_scale
         )
@@ -92,12 +105,29 @@ class SingularityAwareController:
         m = self.barriers.m
         self.qp = make_backend(config.solver, 6, m, config.qpsolvers_solver)
         rho2 = config.rot_weight_m**2
-        self._w = np.array([[1.0], [1.0], [1.0], [rho2], [rho2], [rho2]])
+        # The task weight W = diag(1, 1, 1, rho2, rho2, rho2), as a full (6, 6) factor for J.
+        self._w = np.repeat([[1.0], [1.0], [1.0], [rho2], [rho2], [rho2]], 6, axis=1)
         self._reg = config.damping * np.eye(6)
+        # QP data, rewritten in place each step: the task Jacobian J (6, 6) and -v_des (6,)
+        # share one buffer (one copy from Python floats); H = J^T W J + reg, f = -(W J)^T v.
+        # The transposed views are made once (a view costs as much as a small product).
+        self._Jv = np.empty(42)
+        self._J, self._neg_v = self._Jv[:36].reshape(6, 6), self._Jv[36:]
+        self._WJ = np.empty((6, 6))
+        self._JT, self._WJT = self._J.T, self._WJ.T
+        self._H, self._f = np.empty((6, 6)), np.empty(6)
+        # The target and the TCP rotations (row-major), for E = R_target R^T.
+        self._rotations = np.empty(18)
+        self._R_target = self._rotations[:9].reshape(3, 3)
+        self._RT = self._rotations[9:].reshape(3, 3).T
+        # The barrier rows G qd <= h (h: m floats); a row of G is written only when it
+        # changes, and the QP backend is told when G is the same as in its last solve.
         self._G = np.zeros((m, 6))
-        self._h = np.empty(m)
-        self._q_min = np.array(robot.q_min) - _Q_TOL
-        self._q_max = np.array(robot.q_max) + _Q_TOL
+        self._h = [INF] * m
+        self._rows = [None] * m  # the row last written to G (6 floats), None when off
+        self._G_changed = True
+        self._q_min = tuple(v - _Q_TOL for v in robot.q_min)
+        self._q_max = tuple(v + _Q_TOL for v in robot.q_max)
         self._smoother = (
             JerkLimiter(6, self.dt, robot.qdd_max, config.max_jerk) if config.smoothing else None
         )
@@ -106,7 +136,7 @@ class SingularityAwareController:
     # -- state ---------------------------------------------------------------------------
     def reset(self, qd0=None) -> None:
         """Forget the previous command; ``qd0`` (rad/s) seeds the acceleration bound."""
-        self._qd_prev = np.zeros(6) if qd0 is None else self._check_vec(qd0, "qd0")
+        self._qd_prev = [0.0] * 6 if qd0 is None else self._check_vec(qd0, "qd0")
         self._seeded = qd0 is not None
         self._stopping = False
         self._info = None
@@ -125,27 +155,32 @@ class SingularityAwareController:
     @property
     def last_command(self) -> np.ndarray:
         """The last command returned by :meth:`step` (rad/s)."""
-        return self._qd_prev.copy()
+        return np.array(self._qd_prev)
 
     # -- input checks --------------------------------------------------------------------
     @staticmethod
-    def _check_vec(x, name: str) -> np.ndarray:
+    def _check_vec(x, name: str) -> list:
+        """``x`` as 6 finite floats, or a ValueError naming ``name``."""
         try:
             arr = np.asarray(x, dtype=float)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{name} must be 6 numbers, got {type(x).__name__}") from exc
         if arr.shape != (6,):
             raise ValueError(f"{name} must have shape (6,), got {arr.shape}")
-        if not np.isfinite(arr).all():
+        values = arr.tolist()
+        # A finite sum means finite entries; an overflowing one is checked entry by entry.
+        if not math.isfinite(sum(values)) and not np.isfinite(arr).all():
             raise ValueError(f"{name} must be finite (no NaN or inf), got {arr}")
-        return arr
+        return values
 
-    def _check_q(self, q) -> np.ndarray:
+    def _check_q(self, q) -> list:
         q = self._check_vec(q, "q")
-        if (q < self._q_min).any() or (q > self._q_max).any():
-            raise ValueError(
-                f"q is outside the joint limits of {self.robot.name}: {np.round(q, 6).tolist()}"
-            )
+        for x, a, b in zip(q, self._q_min, self._q_max):
+            if not a <= x <= b:
+                raise ValueError(
+                    f"q is outside the joint limits of {self.robot.name}: "
+                    f"{np.round(np.array(q), 6).tolist()}"
+                )
         return q
 
     # -- the control step ----------------------------------------------------------------
@@ -165,43 +200,93 @@ class SingularityAwareController:
             if not self._seeded:
                 self._qd_prev = qd_meas
         self._seeded = True
-        tgt = None if self._stopping else as_target(target, twist)
+        goal = None if self._stopping else parse_target(target, twist)
         qd_prev = self._qd_prev
-        state = self.kinematics.evaluate(q, self._decoupled)
         lo, hi = self.bounds.compute(q, qd_prev)
         values, grads = self.barriers.margins(q)
 
-        if tgt is None:
-            qd = np.minimum(np.maximum(0.0, lo), hi)
-            code = "stopped" if not qd.any() else "stopping"
+        if goal is None:
+            qd = [min(max(0.0, a), b) for a, b in zip(lo, hi)]
+            code = "stopped" if not any(qd) else "stopping"
             self._finish(qd, lo, hi, values, code, None, False, ())
-            return qd.copy()
+            return np.array(qd)
 
-        v_des, J, e_pos, e_rot = self._task(state, tgt, q)
-        WJ = J * self._w
-        H = J.T @ WJ + self._reg
-        f = -(WJ.T @ v_des)
+        neg_v, J, errors = self._task(q, goal)
+        H, f = self._objective(J, neg_v)
+        on, inside = self.barriers.rows(q, values, grads, qd_prev, self._task_velocity)
+        self._write_rows(on)
         G, h = self._G, self._h
-        inside = self.barriers.rows_at(
-            q.tolist(), values, grads, qd_prev.tolist(), lambda: np.linalg.solve(H, -f), G, h
-        )
-        x = self.qp.solve(H, f, G, h, lo, hi)
-        code = "tracking"
-        # Accept only a finite solution inside the box (to the solver's tolerance) that meets
-        # every barrier row; NaN fails the comparisons and so falls back too.
-        if (
-            x is not None
-            and np.maximum(lo - x, x - hi).max() <= _BOX_TOL
-            and ((G @ x - h).max() <= _ROW_TOL)
-        ):
-            qd = np.minimum(np.maximum(x, lo), hi)
-        else:
-            qd = np.minimum(np.maximum(0.0, lo), hi)
+        x = self.qp.solve(H, f, G, h, lo, hi, not self._G_changed)
+        self._G_changed = False
+        qd = None if x is None else self._accept(x, lo, hi, on)
+        if qd is None:
             code = "fallback"
+            qd = [min(max(0.0, a), b) for a, b in zip(lo, hi)]
+            x = np.array(qd)
+        else:
+            code = "tracking"
         if self._smoother is not None:
-            qd = self._smooth(qd, lo, hi, G, h)
-        self._finish(qd, lo, hi, values, code, (e_pos, e_rot), True, inside)
-        return qd.copy()
+            x = self._smooth(x, np.array(lo), np.array(hi), G, np.array(h))
+            qd = x.tolist()
+        self._finish(qd, lo, hi, values, code, errors, True, inside)
+        return x
+
+    def _objective(self, J: tuple, neg_v: tuple):
+        """``H = J^T W J + damping I`` (6, 6) and ``f = -(W J)^T v_des`` (6,), from the task
+        Jacobian (36 floats, row-major) and ``-v_des`` (6 floats), in the reused buffers."""
+        _PACK_42(self._Jv, 0, *J, *neg_v)
+        WJ, H, f = self._WJ, self._H, self._f
+        np.multiply(self._J, self._w, out=WJ)
+        self._JT.dot(WJ, out=H)  # ndarray.dot: the same BLAS product as @, less overhead
+        H += self._reg
+        self._WJT.dot(self._neg_v, out=f)
+        return H, f
+
+    def _task_velocity(self) -> np.ndarray:
+        """The unconstrained task velocity (rad/s) of this step's ``H`` and ``f``."""
+        return np.linalg.solve(self._H, -self._f)
+
+    def _write_rows(self, on: list) -> None:
+        """Set the barrier rows ``G``, ``h`` to the rows of ``on``, every other one off."""
+        G, h, rows = self._G, self._h, self._rows
+        for k, row, bound, _ in on:
+            if rows[k] != row:
+                G[k] = rows[k] = row
+                self._G_changed = True
+            h[k] = bound
+        if len(on) != len(rows) - rows.count(None):  # a row went off
+            for k in set(range(len(rows))) - {k for k, _, _, _ in on}:
+                if rows[k] is not None:
+                    G[k], h[k], rows[k] = 0.0, INF, None
+                    self._G_changed = True
+
+    def _accept(self, x: np.ndarray, lo: list, hi: list, on: list) -> list | None:
+        """The QP solution ``x`` clipped into the box (in place; also returned as floats), or
+        ``None`` unless it is finite, inside the box to the solver's tolerance and meets
+        every barrier row (NaN fails too)."""
+        xs = x.tolist()
+        qd = []
+        for v, a, b in zip(xs, lo, hi):
+            if not (a - v <= _BOX_TOL and v - b <= _BOX_TOL):
+                return None
+            v = a if a > v else v  # min(max(x, lo), hi)
+            qd.append(b if b < v else v)
+        # Rows that are off (h = 1e20) hold for any x inside the box. An elbow or wrist row
+        # has one entry, +-1: its product is exact in floats; the others take numpy's, as
+        # the solvers' rows do.
+        Gx = None
+        for k, row, bound, joint in on:
+            if joint is not None:
+                gx = row[joint] * xs[joint]
+            else:
+                if Gx is None:
+                    Gx = self._G.dot(x).tolist()
+                gx = Gx[k]
+            if not gx - bound <= _ROW_TOL:
+                return None
+        if qd != xs:
+            x[:] = qd
+        return qd
 
     def _smooth(self, qd, lo, hi, G, h) -> np.ndarray:
         """ruckig's jerk-limited step toward ``qd``, kept inside the box and the rows; where
@@ -214,65 +299,51 @@ class SingularityAwareController:
                     self._smoother.accept()
                     return y
                 qd = clipped
-        self._smoother.accept(qd, (qd - self._qd_prev) / self.dt)
+        self._smoother.accept(qd, (qd - np.array(self._qd_prev)) / self.dt)
         return qd
 
     def _finish(self, qd, lo, hi, values, code, errors, solved, inside) -> None:
         self._qd_prev = qd
         self._info = (qd, lo, hi, values, code, errors, solved, inside)
 
-    def _task(self, state, tgt: Target, q: np.ndarray):
-        """Desired task twist, task Jacobian and the TCP errors (m, rad)."""
+    def _task(self, q: list, goal: tuple):
+        """``-v_des`` (6 floats: the desired task twist, negated), the task Jacobian (36
+        floats, row-major) and the TCP errors for the parsed target ``goal`` (see
+        :func:`parse_target`)."""
         cfg = self.config
-        R = state.R
-        ex, ey, ez = rotation_error(tgt.rotation, R)
-        dp = tgt.position - state.p
-        e_pos = math.sqrt(float(dp @ dp))
-        e_rot = math.sqrt(ex * ex + ey * ey + ez * ez)
-        tw = tgt.twist
+        p, R, J, B, z4 = self.kinematics.floats(q, self._decoupled)
+        tp, tR, tw = goal
+        _PACK_18(self._rotations, 0, *tR, *R)
+        ex, ey, ez = _rotation_vector(self._R_target.dot(self._RT).tolist())
+        dx, dy, dz = tp[0] - p[0], tp[1] - p[1], tp[2] - p[2]
+        errors = ((dx, dy, dz), math.sqrt(ex * ex + ey * ey + ez * ez))
         if self._decoupled:
-            B_goal = self._decoupled_goal(tgt, q, state)
-            dp = B_goal - state.B
-            # Feed-forward of B, to first order: the offset turns with the reference.
-            r = B_goal - tgt.position
-            v_ff = tw[:3] + np.cross(tw[3:], r)
-            J = state.J_dec
-        else:
-            v_ff = tw[:3]
-            J = state.J
-        vx, vy, vz = _clip_norm(*(cfg.kp_pos * dp).tolist(), cfg.v_max)
-        wx, wy, wz = _clip_norm(cfg.kp_rot * ex, cfg.kp_rot * ey, cfg.kp_rot * ez, cfg.w_max)
-        v_des = np.array(
-            (vx + v_ff[0], vy + v_ff[1], vz + v_ff[2], wx + tw[3], wy + tw[4], wz + tw[5])
-        )
-        return v_des, J, e_pos, e_rot
+            bx, by, bz = self.kinematics.decoupling_point(tp, tR, q[0], q[4], z4)
+            dx, dy, dz = bx - B[0], by - B[1], bz - B[2]
+        k = cfg.kp_pos
+        vx, vy, vz = _clip_norm(k * dx, k * dy, k * dz, cfg.v_max)
+        k = cfg.kp_rot
+        wx, wy, wz = _clip_norm(k * ex, k * ey, k * ez, cfg.w_max)
+        if tw is not None:  # feed-forward
+            fx, fy, fz = tw[:3]
+            if self._decoupled:
+                # The feed-forward of B, to first order: the offset turns with the reference.
+                rx, ry, rz = bx - tp[0], by - tp[1], bz - tp[2]
+                ax, ay, az = tw[3:]
+                fx, fy, fz = (
+                    fx + (ay * rz - az * ry),
+                    fy + (az * rx - ax * rz),
+                    fz + (ax * ry - ay * rx),
+                )
+            vx, vy, vz, wx, wy, wz = vx + fx, vy + fy, vz + fz, wx + tw[3], wy + tw[4], wz + tw[5]
+        return (-vx, -vy, -vz, -wx, -wy, -wz), J, errors
 
-    def _decoupled_goal(self, tgt: Target, q: np.ndarray, state) -> np.ndarray:
-        """Decoupling point B of the target pose, on the current shoulder and wrist branch.
-
-        The flange target gives ``p5 = p_E - d6 z6``; q1 follows from ``p5 . n = d4`` (the
-        branch nearest the current q1), then ``z4 = sign(sin q5) n x z6 / |n x z6|`` and
-        ``B = p5 - d5 z4`` (the flange is ``B + d5 z4 + d6 z5``, DESIGN.md).
-        """
-        r = self.robot
-        R_f = tgt.rotation @ self._tool_R.T
-        z6 = R_f[:, 2]
-        p5 = tgt.position - R_f @ self._tool_p - r.d6 * z6
-        rho = math.hypot(p5[0], p5[1])
-        q1 = float(q[0])
-        if rho > r.d4:
-            phi = math.atan2(p5[1], p5[0])
-            alpha = math.asin(r.d4 / rho)
-            candidates = (phi + alpha, phi + math.pi - alpha)
-            q1 = min(candidates, key=lambda c: abs(math.remainder(c - float(q[0]), 2 * math.pi)))
-        n = np.array((math.sin(q1), -math.cos(q1), 0.0))
-        c = np.cross(n, z6)
-        cn = math.sqrt(float(c @ c))
-        if cn > 1e-6:
-            z4 = (1.0 if math.sin(q[4]) >= 0.0 else -1.0) * c / cn
-        else:  # wrist-singular target: keep the current joint-5 axis
-            z4 = state.J[3:, 4]
-        return p5 - r.d5 * z4
+    def _decoupled_goal(self, tgt: Target, q: np.ndarray, state) -> tuple:
+        """Decoupling point B (m) of the target ``tgt`` on the current shoulder and wrist
+        branch of ``q``; ``state``: the :class:`KinematicState` at ``q`` (array form of the
+        computation :meth:`step` runs on floats)."""
+        p, R, _ = parse_target(tgt)
+        return self.kinematics.decoupling_point(p, R, q[0], q[4], tuple(state.J[3:, 4]))
 
     # -- what happened -------------------------------------------------------------------
     @property
@@ -286,11 +357,14 @@ class SingularityAwareController:
         limited = self.bounds.active(qd, lo, hi)
         active = ()
         if solved:  # the rows of the last step are still in self._G, self._h
-            slack = self._G @ qd - self._h
+            slack = self._G @ np.array(qd) - np.array(self._h)
             active = tuple(n for n, s in zip(self.barriers.names, slack) if s >= -1e-9)
         if code == "tracking" and (limited or active):
             code = "limited"
-        e_pos, e_rot = errors if isinstance(errors, tuple) else (0.0, 0.0)
+        e_pos, e_rot = 0.0, 0.0
+        if errors is not None:
+            dp = np.array(errors[0])
+            e_pos, e_rot = math.sqrt(float(dp @ dp)), errors[1]
         return ControllerStatus(
             code=code,
             limited_by=limited,

@@ -14,61 +14,106 @@ braking curve), the acceleration bound wins and the joint brakes at full deceler
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from models.robots import RobotParams
 
 __all__ = ["JointBounds"]
 
+_NO_LIMIT = ((-math.inf,) * 6, (math.inf,) * 6)
+
 
 class JointBounds:
-    """Box bounds ``lo <= qd <= hi`` for one robot, period ``dt`` and joint margin (rad)."""
+    """Box bounds ``lo <= qd <= hi`` for one robot, period ``dt`` and joint margin (rad).
+
+    Works on Python floats (the control loop's hot path); :meth:`active` explains a
+    command afterwards.
+    """
 
     def __init__(self, robot: RobotParams, dt: float, margin_rad: float, speed_scale: float):
-        self.v_max = np.array(robot.qd_max) * speed_scale
-        self.a_dt = np.array(robot.qdd_max) * dt
-        self.q_lo = np.array(robot.q_min) + margin_rad
-        self.q_hi = np.array(robot.q_max) - margin_rad
-        self.two_a = np.array(robot.qdd_max)  # 2 a_p with a_p = qdd_max / 2
+        v_max = np.array(robot.qd_max) * speed_scale
+        two_a = np.array(robot.qdd_max)  # 2 a_p with a_p = qdd_max / 2
+        self.v_max = tuple(v_max.tolist())
+        self.a_dt = tuple((two_a * dt).tolist())
+        self.q_lo = tuple((np.array(robot.q_min) + margin_rad).tolist())
+        self.q_hi = tuple((np.array(robot.q_max) - margin_rad).tolist())
+        self.two_a = tuple(two_a.tolist())
         self.inv_dt = 1.0 / dt
-        # Beyond this distance (rad) the position bound exceeds every joint's speed limit.
-        self.far = float((self.v_max**2 / self.two_a).max()) + float(self.v_max.max()) * dt
+        # Beyond this distance (rad) from a limit a joint's position bound exceeds its speed
+        # limit (with a relative margin of 1e-9 over rounding): it cannot bind. Inside
+        # [free_lo, free_hi] a joint is that far from both limits.
+        reach = (v_max**2 / two_a + v_max * dt) * (1.0 + 1e-9)
+        self._free_lo = tuple((np.array(self.q_lo) + reach).tolist())
+        self._free_hi = tuple((np.array(self.q_hi) - reach).tolist())
+        # The same for every joint at once (the criterion when lo > hi, see compute).
+        self.far = float((v_max**2 / two_a).max()) + float(v_max.max()) * dt
+        self._last = (*_NO_LIMIT, (0.0,) * 6)
 
-    def compute(self, q: np.ndarray, qd_prev: np.ndarray):
-        """``(lo, hi)`` arrays (6,) for the next command; ``lo <= hi`` always."""
-        acc_lo = qd_prev - self.a_dt
-        acc_hi = qd_prev + self.a_dt
-        lo = np.maximum(-self.v_max, acc_lo)
-        hi = np.minimum(self.v_max, acc_hi)
-        up = self.q_hi - q
-        down = q - self.q_lo
-        if min(up.min(), down.min()) > self.far:
-            # Farther from every limit than full speed can cover while braking: no bound.
-            self._last = (-np.inf, np.inf, acc_lo, acc_hi)
+    def compute(self, q: list, qd_prev: list) -> tuple[list, list]:
+        """``(lo, hi)``: 6 floats each (rad/s) for the next command, from ``q`` (6 floats,
+        rad) and the previous command ``qd_prev`` (6 floats, rad/s)."""
+        lo, hi = [], []
+        consistent, near = True, False
+        span = zip(q, qd_prev, self.a_dt, self.v_max, self._free_lo, self._free_hi)
+        for x, p, a, v, free_lo, free_hi in span:
+            t, u = p - a, p + a  # the acceleration bound, cut to the speed limit
+            t = t if t > -v else -v
+            u = u if u < v else v
+            lo.append(t)
+            hi.append(u)
+            if t > u:  # the previous command is beyond the speed limit
+                consistent = False
+            if not free_lo < x < free_hi:
+                near = True
+        if consistent and not near:
+            self._last = (*_NO_LIMIT, qd_prev)
             return lo, hi
-        pos_hi = np.minimum(np.sqrt(self.two_a * np.maximum(up, 0.0)), up * self.inv_dt)
-        pos_lo = -np.minimum(np.sqrt(self.two_a * np.maximum(down, 0.0)), down * self.inv_dt)
-        kin_lo, kin_hi = lo, hi
-        lo = np.maximum(kin_lo, pos_lo)
-        hi = np.minimum(kin_hi, pos_hi)
-        if (lo > hi).any():
-            # Position asks for more than the acceleration bound gives: brake at full rate.
-            bad_hi = pos_hi < kin_lo
-            bad_lo = pos_lo > kin_hi
-            hi = np.where(bad_hi, kin_lo, hi)
-            lo = np.where(bad_hi, kin_lo, lo)
-            lo = np.where(bad_lo, kin_hi, lo)
-            hi = np.where(bad_lo, kin_hi, hi)
-        self._last = (pos_lo, pos_hi, acc_lo, acc_hi)
+        if not consistent:
+            # Where lo > hi, every joint gets the position bound unless all are far from
+            # their limits.
+            far = self.far
+            span = zip(q, self.q_lo, self.q_hi)
+            if all(b - x > far and x - a > far for x, a, b in span):
+                self._last = (*_NO_LIMIT, qd_prev)
+                return lo, hi
+        pos_lo = pos_hi = None
+        sqrt, inv_dt = math.sqrt, self.inv_dt
+        for i, (a, x, b) in enumerate(zip(self._free_lo, q, self._free_hi)):
+            if consistent and a < x < b:
+                continue  # out of braking reach of both limits: the bound cannot bind
+            if pos_lo is None:
+                pos_lo, pos_hi = [-math.inf] * 6, [math.inf] * 6
+            # min(sqrt(2 a_p max(D, 0)), D / dt) toward each limit.
+            up, down, two_a = self.q_hi[i] - x, x - self.q_lo[i], self.two_a[i]
+            brake, step = sqrt(two_a * (0.0 if 0.0 > up else up)), up * inv_dt
+            p_hi = pos_hi[i] = step if step < brake else brake
+            brake, step = sqrt(two_a * (0.0 if 0.0 > down else down)), down * inv_dt
+            p_lo = pos_lo[i] = -(step if step < brake else brake)
+            kin_lo, kin_hi = lo[i], hi[i]
+            # Position asks for more than the acceleration bound gives: brake at full rate
+            # (the lower limit's braking takes precedence when both ask).
+            if p_lo > kin_hi:
+                lo[i] = hi[i] = kin_hi
+            elif p_hi < kin_lo:
+                lo[i] = hi[i] = kin_lo
+            else:
+                lo[i] = p_lo if p_lo > kin_lo else kin_lo
+                hi[i] = p_hi if p_hi < kin_hi else kin_hi
+        self._last = (*_NO_LIMIT, qd_prev) if pos_lo is None else (pos_lo, pos_hi, qd_prev)
         return lo, hi
 
-    def active(self, qd: np.ndarray, lo: np.ndarray, hi: np.ndarray, tol: float = 1e-9):
+    def active(self, qd, lo, hi, tol: float = 1e-9):
         """Names of the bound types active at ``qd`` (from the last :meth:`compute`)."""
-        pos_lo, pos_hi, acc_lo, acc_hi = self._last
+        pos_lo, pos_hi, qd_prev = (np.asarray(v, dtype=float) for v in self._last)
+        qd, lo, hi = (np.asarray(v, dtype=float) for v in (qd, lo, hi))
+        v_max, a_dt = np.array(self.v_max), np.array(self.a_dt)
+        acc_lo, acc_hi = qd_prev - a_dt, qd_prev + a_dt
         at_lo = qd <= lo + tol
         at_hi = qd >= hi - tol
         names = []
-        if (at_hi & (hi >= self.v_max - tol)).any() or (at_lo & (lo <= -self.v_max + tol)).any():
+        if (at_hi & (hi >= v_max - tol)).any() or (at_lo & (lo <= -v_max + tol)).any():
             names.append("velocity")
         if (at_hi & (hi >= acc_hi - tol)).any() or (at_lo & (lo <= acc_lo + tol)).any():
             names.append("acceleration")

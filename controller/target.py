@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Target", "as_target", "quat_to_matrix"]
+__all__ = ["Target", "as_target", "parse_target", "quat_to_matrix"]
 
 _ORTHO_TOL = 1e-6
 _QUAT_TOL = 1e-6
@@ -48,9 +48,9 @@ def _finite(arr: np.ndarray, name: str) -> None:
         raise ValueError(f"{name} must be finite (no NaN or inf)")
 
 
-def _check_rotation(R: list, name: str) -> None:
-    """Orthonormality (to 1e-6) and det +1 of a rotation given as 3 rows of floats."""
-    (a, b, c), (d, e, f), (g, h, i) = R
+def _check_rotation(R, name: str) -> None:
+    """Orthonormality (to 1e-6) and det +1 of a rotation given flat (9 floats, row-major)."""
+    a, b, c, d, e, f, g, h, i = R
     err = max(
         abs(a * a + d * d + g * g - 1.0),
         abs(b * b + e * e + h * h - 1.0),
@@ -66,29 +66,28 @@ def _check_rotation(R: list, name: str) -> None:
 
 def as_target(target, twist=None) -> Target:
     """Parse a 4x4 pose, a ``(position, quaternion_wxyz)`` pair or a :class:`Target`."""
+    if isinstance(target, Target) and twist is None:
+        return target
+    p, R, tw = parse_target(target, twist)
+    twist = _NO_TWIST if tw is None else np.array(tw)
+    return Target(np.array(p), np.array(R).reshape(3, 3), twist)
+
+
+def parse_target(target, twist=None) -> tuple:
+    """``(position, rotation, twist)`` of a target as Python floats (the control loop's form).
+
+    ``position``: 3 floats (m); ``rotation``: 9 floats, row-major; ``twist``: 6 floats
+    [m/s; rad/s], or ``None`` when the target has none. Accepts what :func:`as_target`
+    accepts and raises the same ``ValueError``; a :class:`Target` without a new ``twist``
+    is taken as it is.
+    """
     if isinstance(target, Target):
         if twist is None:
-            return target
+            tw = None if target.twist is _NO_TWIST else _floats(target.twist)
+            return _floats(target.position), _floats(target.rotation), tw
         target = (target.position, target.rotation)
     if isinstance(target, tuple) and len(target) == 2:
-        p = np.asarray(target[0], dtype=float)
-        rot = np.asarray(target[1], dtype=float)
-        if p.shape != (3,):
-            raise ValueError(f"target position must have shape (3,), got {p.shape}")
-        _finite(p, "target position")
-        if rot.shape == (4,):
-            _finite(rot, "target quaternion")
-            norm = math.sqrt(float(rot @ rot))
-            if abs(norm - 1.0) > _QUAT_TOL:
-                raise ValueError(f"target quaternion must have unit norm, got norm {norm:.9f}")
-            R = quat_to_matrix(rot)
-        elif rot.shape == (3, 3):
-            _finite(rot, "target rotation")
-            R = rot.copy()
-        else:
-            raise ValueError(
-                f"target orientation must be a quaternion (4,) or a matrix (3, 3), got {rot.shape}"
-            )
+        p, R = _parse_pair(target)
     else:
         try:
             T = np.asarray(target, dtype=float)
@@ -102,15 +101,41 @@ def as_target(target, twist=None) -> Target:
         rows = T.tolist()
         if not math.isfinite(sum(map(sum, rows))):
             raise ValueError("target pose must be finite (no NaN or inf)")
-        x, y, z, w = rows[3]
-        if abs(x) + abs(y) + abs(z) + abs(w - 1.0) > _ORTHO_TOL:
-            raise ValueError(f"target pose must have last row (0, 0, 0, 1), got {rows[3]}")
-        p, R = T[:3, 3].copy(), T[:3, :3].copy()
-    _check_rotation(R.tolist(), "target rotation")
+        (a, b, c, x), (d, e, f, y), (g, h, i, z), last = rows
+        if abs(last[0]) + abs(last[1]) + abs(last[2]) + abs(last[3] - 1.0) > _ORTHO_TOL:
+            raise ValueError(f"target pose must have last row (0, 0, 0, 1), got {last}")
+        p, R = (x, y, z), (a, b, c, d, e, f, g, h, i)
+    _check_rotation(R, "target rotation")
     if twist is None:
-        return Target(p, R, _NO_TWIST)
+        return p, R, None
     tw = np.asarray(twist, dtype=float)
     if tw.shape != (6,):
         raise ValueError(f"twist must have shape (6,) [v; w], got {tw.shape}")
     _finite(tw, "twist")
-    return Target(p, R, tw)
+    return p, R, tw.tolist()
+
+
+def _parse_pair(target: tuple) -> tuple:
+    """Position (3 floats) and rotation (9 floats) of a ``(position, orientation)`` pair."""
+    p = np.asarray(target[0], dtype=float)
+    rot = np.asarray(target[1], dtype=float)
+    if p.shape != (3,):
+        raise ValueError(f"target position must have shape (3,), got {p.shape}")
+    _finite(p, "target position")
+    if rot.shape == (4,):
+        _finite(rot, "target quaternion")
+        norm = math.sqrt(float(rot @ rot))
+        if abs(norm - 1.0) > _QUAT_TOL:
+            raise ValueError(f"target quaternion must have unit norm, got norm {norm:.9f}")
+        return p.tolist(), quat_to_matrix(rot).ravel().tolist()
+    if rot.shape == (3, 3):
+        _finite(rot, "target rotation")
+        return p.tolist(), rot.ravel().tolist()
+    raise ValueError(
+        f"target orientation must be a quaternion (4,) or a matrix (3, 3), got {rot.shape}"
+    )
+
+
+def _floats(x) -> list:
+    """The entries of an array-like as a flat list of floats."""
+    return np.asarray(x, dtype=float).ravel().tolist()

@@ -13,8 +13,10 @@ INF = 1e20
 class QPBackend:
     """Solves ``min 1/2 x'Hx + f'x  s.t.  lb <= x <= ub,  G x <= h`` with fixed sizes.
 
-    ``H`` (n, n) symmetric positive definite, ``G`` (m, n); rows that are off carry
-    ``h = INF``. ``solve`` returns the solution, or ``None`` when the solver reports
+    ``H`` (n, n) symmetric positive definite, ``G`` (m, n) and ``f`` (n,) arrays; ``h``,
+    ``lb``, ``ub``: m, n, n floats (arrays or sequences); rows that are off carry
+    ``h = INF``. ``same_G``: ``G`` holds the values of the previous call (a backend may
+    skip reading it again). ``solve`` returns the solution, or ``None`` when the solver reports
     anything but optimality (the caller then falls back to a safe command).
     """
 
@@ -32,5 +34,6 @@ class QPBackend:
         h: np.ndarray,
         lb: np.ndarray,
         ub: np.ndarray,
+        same_G: bool = False,
     ) -> np.ndarray | None:
         raise NotImplementedError

@@ -23,13 +23,15 @@ class OsqpBackend(QPBackend):
 
     def __init__(self, n: int, m: int, eps: float = 1e-9):
         super().__init__(n, m)
-        # Upper triangle of H, column by column (CSC order).
+        # Upper triangle of H, column by column (CSC order), and its flat indices in H.
         self._p_rows, self._p_cols = np.array([(i, j) for j in range(n) for i in range(j + 1)]).T
+        self._p_flat = self._p_rows * n + self._p_cols
         # A = [I; G]: column j holds row j (identity) then rows n..n+m-1 (G).
         self._a_indices = np.concatenate([[j, *range(n, n + m)] for j in range(n)])
         self._a_indptr = np.arange(0, n * (m + 1) + 1, m + 1)
         self._ax = np.empty(n * (m + 1))
         self._ax[0 :: m + 1] = 1.0
+        self._ax_G = self._ax.reshape(n, m + 1)[:, 1:]  # column j of A below the identity
         self._l = np.empty(n + m)
         self._u = np.empty(n + m)
         self._l[n:] = -np.inf
@@ -37,7 +39,7 @@ class OsqpBackend(QPBackend):
         self._solver: osqp.OSQP | None = None
         self._warm = False
 
-    def solve(self, H, f, G, h, lb, ub):
+    def solve(self, H, f, G, h, lb, ub, same_G=False):
         x = self._solve(H, f, G, h, lb, ub)
         if x is None and self._warm:
             # A workspace warm-started (and rho-adapted) on earlier problems can stall on a
@@ -48,11 +50,11 @@ class OsqpBackend(QPBackend):
 
     def _solve(self, H, f, G, h, lb, ub):
         n, m = self.n, self.m
-        px = np.ascontiguousarray(H[self._p_rows, self._p_cols])
-        for k in range(m):
-            self._ax[1 + k :: m + 1] = G[k]
+        px = H.take(self._p_flat)
+        self._ax_G[:] = G.T
         self._l[:n] = lb
         self._u[:n] = ub
+        h = np.asarray(h, dtype=float)
         self._u[n:] = np.where(h >= INF, np.inf, h)  # OSQP scales a finite 1e20 badly
         self._warm = self._solver is not None
         if self._solver is None:

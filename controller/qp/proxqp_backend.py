@@ -40,7 +40,8 @@ class ProxqpBackend(QPBackend):
         self._l = np.full(m, -INF)
         self._ready = False
 
-    def solve(self, H, f, G, h, lb, ub):
+    def solve(self, H, f, G, h, lb, ub, same_G=False):
+        h, lb, ub = (np.asarray(v, dtype=float) for v in (h, lb, ub))
         guess = self._proxqp.InitialGuess
         if not self._ready:
             self._qp.init(H, f, None, None, G, self._l, h, lb, ub)

@@ -24,7 +24,8 @@ class QpsolversBackend(QPBackend):
         self.solver = solver
         self.name = f"qpsolvers:{solver}"
 
-    def solve(self, H, f, G, h, lb, ub):
+    def solve(self, H, f, G, h, lb, ub, same_G=False):
+        h = np.asarray(h, dtype=float)
         on = h < INF
         try:
             x = qpsolvers.solve_qp(
@@ -32,8 +33,8 @@ class QpsolversBackend(QPBackend):
                 f,
                 G[on] if on.any() else None,
                 h[on] if on.any() else None,
-                lb=lb,
-                ub=ub,
+                lb=np.asarray(lb, dtype=float),
+                ub=np.asarray(ub, dtype=float),
                 solver=self.solver,
             )
         except Exception:  # a solver error is a failed solve: the caller falls back
