@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .arm import ArmParams
-from .dh import dh_frames, geometric_jacobian
+from .dh import chain_transforms, dh_frames, geometric_jacobian
 from .validation import as_config
 
 __all__ = ["ChainModel", "mdh_frames"]
@@ -20,7 +20,6 @@ def mdh_frames(q: np.ndarray, d, a, alpha) -> np.ndarray:
     ``q``: (..., n) joint angles (rad). Returns (..., n + 1, 4, 4); frame 0 is the identity.
     """
     q = np.asarray(q, dtype=float)
-    n = q.shape[-1]
     c, s = np.cos(q), np.sin(q)
     ca, sa = np.cos(alpha), np.sin(alpha)
     T = np.zeros(q.shape + (4, 4))
@@ -36,11 +35,7 @@ def mdh_frames(q: np.ndarray, d, a, alpha) -> np.ndarray:
     T[..., 2, 2] = ca
     T[..., 2, 3] = ca * d
     T[..., 3, 3] = 1.0
-    F = np.empty(q.shape[:-1] + (n + 1, 4, 4))
-    F[..., 0, :, :] = np.eye(4)
-    for i in range(n):
-        F[..., i + 1, :, :] = F[..., i, :, :] @ T[..., i, :, :]
-    return F
+    return chain_transforms(T)
 
 
 class ChainModel:

@@ -6,7 +6,7 @@ import numpy as np
 
 from .kinematic_model import KinematicModel
 
-__all__ = ["DHModel", "dh_frames"]
+__all__ = ["DHModel", "dh_frames", "chain_transforms"]
 
 
 def dh_frames(q: np.ndarray, d, a, alpha) -> np.ndarray:
@@ -15,7 +15,6 @@ def dh_frames(q: np.ndarray, d, a, alpha) -> np.ndarray:
     ``q``: (..., n) joint angles (rad). Returns (..., n + 1, 4, 4); frame 0 is the identity.
     """
     q = np.asarray(q, dtype=float)
-    n = q.shape[-1]
     c, s = np.cos(q), np.sin(q)
     ca, sa = np.cos(alpha), np.sin(alpha)
     T = np.zeros(q.shape + (4, 4))
@@ -31,7 +30,13 @@ def dh_frames(q: np.ndarray, d, a, alpha) -> np.ndarray:
     T[..., 2, 2] = ca
     T[..., 2, 3] = d
     T[..., 3, 3] = 1.0
-    F = np.empty(q.shape[:-1] + (n + 1, 4, 4))
+    return chain_transforms(T)
+
+
+def chain_transforms(T: np.ndarray) -> np.ndarray:
+    """Frames 0..n from the link transforms ``T`` (..., n, 4, 4): ``F_i = T_1 ... T_i``."""
+    n = T.shape[-3]
+    F = np.empty(T.shape[:-3] + (n + 1, 4, 4))
     F[..., 0, :, :] = np.eye(4)
     for i in range(n):
         F[..., i + 1, :, :] = F[..., i, :, :] @ T[..., i, :, :]
