@@ -110,6 +110,27 @@ class BarrierSet:
             h[k] = bound
         return inside
 
+    def _shoulder_brake(self, q: list, qd_prev: list, side: float, gn: float, d: float):
+        """Braking speed (rad/s) toward the shoulder threshold, net of the curvature of S.
+
+        Moving at ``v``, S also accelerates by ``v^T Hess(S) v = -a2 c2 v2^2 - a3 c23
+        (v2 + v3)^2 - d5 s234 (v2 + v3 + v4)^2`` (m/s^2); the part toward the threshold is
+        taken off the braking deceleration ``a_b |grad S|`` (down to a tenth of it), which
+        matters for fast wrists (the UR3e's turn at 6.3 rad/s).
+        """
+        r = self.robot
+        _, q2, q3, q4, _, _ = q
+        v2, v23 = qd_prev[1], qd_prev[1] + qd_prev[2]
+        v234 = v23 + qd_prev[3]
+        curvature = (
+            -r.a2 * math.cos(q2) * v2 * v2
+            - r.a3 * math.cos(q2 + q3) * v23 * v23
+            - r.d5 * math.sin(q2 + q3 + q4) * v234 * v234
+        )
+        a = self.a_b * gn - max(0.0, -side * curvature)
+        a = max(a, 0.1 * self.a_b * gn)
+        return math.sqrt(2.0 * a * d / gn)  # sqrt(2 a b) in S units, over |grad S|
+
     def rows(self, q: list, values, grads, qd_prev: list, task_velocity):
         """The rows that can bind this step, and the names inside a threshold.
 
@@ -151,6 +172,8 @@ class BarrierSet:
             d = (side * m - m_min) / gn
             if d >= 0.0:
                 rate, brake = gain * d, math.sqrt(two_a_b * d)
+                if name == "shoulder":
+                    brake = self._shoulder_brake(q, qd_prev, side, gn, d)
                 allowed = gn * (brake if brake < rate else rate)
                 if joint is None:
                     reach = abs(g1) * v_max[1] + abs(g2) * v_max[2] + abs(g3) * v_max[3]

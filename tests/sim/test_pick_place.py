@@ -78,3 +78,10 @@ def test_bad_arguments_are_one_line_errors(capsys):
     assert main(["pick-place", "--runs", "0"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--runs" in err
+
+
+def test_fast_wrist_ur3e_stays_out_of_the_shoulder_band():
+    # The UR3e's wrists turn at 6.3 rad/s: the curvature of S must enter the braking curve
+    # (without it this cell entered the shoulder band for 153 control steps).
+    row = run_pick_place(0, "spherify-tcp", models.UR3E, n_objects=2).as_dict()
+    assert row["band_entries"] == 0 and row["limit_violations"] == 0, row
