@@ -127,8 +127,10 @@ class BarrierSet:
             - r.a3 * math.cos(q2 + q3) * v23 * v23
             - r.d5 * math.sin(q2 + q3 + q4) * v234 * v234
         )
-        a = self.a_b * gn - max(0.0, -side * curvature)
-        a = max(a, 0.1 * self.a_b * gn)
+        toward = -side * curvature
+        a = self.a_b * gn - (toward if toward > 0.0 else 0.0)
+        floor = 0.1 * self.a_b * gn
+        a = floor if floor > a else a
         return math.sqrt(2.0 * a * d / gn)  # sqrt(2 a b) in S units, over |grad S|
 
     def rows(self, q: list, values, grads, qd_prev: list, task_velocity):

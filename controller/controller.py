@@ -71,6 +71,7 @@ def _rotation_vector(E: list) -> tuple[float, float, float]:
 
 
 def _clip_norm(x: float, y: float, z: float, limit: float):
+    """``(x, y, z)`` scaled down to the norm ``limit`` if it is longer."""
     n = math.sqrt(x * x + y * y + z * z)
     if n > limit:
         k = limit / n
@@ -174,14 +175,23 @@ class SingularityAwareController:
         return values
 
     def _check_q(self, q) -> list:
-        q = self._check_vec(q, "q")
-        for x, a, b in zip(q, self._q_min, self._q_max):
-            if not a <= x <= b:
-                raise ValueError(
-                    f"q is outside the joint limits of {self.robot.name}: "
-                    f"{np.round(np.array(q), 6).tolist()}"
-                )
-        return q
+        """``q`` as 6 floats inside the joint limits (to 1e-6 rad), or a ValueError."""
+        try:
+            arr = np.asarray(q, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is not None and arr.shape == (6,):
+            values = arr.tolist()
+            for x, a, b in zip(values, self._q_min, self._q_max):
+                if not a <= x <= b:  # NaN fails too
+                    break
+            else:
+                return values  # inside the limits, so finite
+        values = self._check_vec(q, "q")  # the shape and finiteness errors come first
+        raise ValueError(
+            f"q is outside the joint limits of {self.robot.name}: "
+            f"{np.round(np.array(values), 6).tolist()}"
+        )
 
     # -- the control step ----------------------------------------------------------------
     def step(self, q, target, qd_measured=None, twist=None) -> np.ndarray:
@@ -313,6 +323,8 @@ class SingularityAwareController:
         cfg = self.config
         p, R, J, B, z4 = self.kinematics.floats(q, self._decoupled)
         tp, tR, tw = goal
+        # E = R_target R^T with numpy's product: BLAS fuses multiply-adds, which Python
+        # floats cannot reproduce bit for bit (the same holds for H, f and |n x z6|).
         _PACK_18(self._rotations, 0, *tR, *R)
         ex, ey, ez = _rotation_vector(self._R_target.dot(self._RT).tolist())
         dx, dy, dz = tp[0] - p[0], tp[1] - p[1], tp[2] - p[2]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import struct
+from math import cos, sin
 
 import numpy as np
 
@@ -72,14 +73,14 @@ class UrKinematics:
         """
         a2, a3, d1, d4, d5, d6 = self._dh
         q1, q2, q3, q4, q5, q6 = q
-        c1, s1 = math.cos(q1), math.sin(q1)
-        c2, s2 = math.cos(q2), math.sin(q2)
+        c1, s1 = cos(q1), sin(q1)
+        c2, s2 = cos(q2), sin(q2)
         q23 = q2 + q3
-        c23, s23 = math.cos(q23), math.sin(q23)
+        c23, s23 = cos(q23), sin(q23)
         q234 = q23 + q4
-        c234, s234 = math.cos(q234), math.sin(q234)
-        c5, s5 = math.cos(q5), math.sin(q5)
-        c6, s6 = math.cos(q6), math.sin(q6)
+        c234, s234 = cos(q234), sin(q234)
+        c5, s5 = cos(q5), sin(q5)
+        c6, s6 = cos(q6), sin(q6)
 
         # Joint axes z0..z5 (z1 = z2 = z3 = n is the normal of the arm plane).
         nx, ny = s1, -c1
@@ -97,7 +98,8 @@ class UrKinematics:
         # y5 = -z4.
         x5x, x5y, x5z = c5 * x4x + s5 * nx, c5 * x4y + s5 * ny, c5 * x4z
         x6x, x6y, x6z = c6 * x5x - s6 * z4x, c6 * x5y - s6 * z4y, c6 * x5z - s6 * z4z
-        y6x, y6y, y6z = -s6 * x5x - c6 * z4x, -s6 * x5y - c6 * z4y, -s6 * x5z - c6 * z4z
+        ns6 = -s6
+        y6x, y6y, y6z = ns6 * x5x - c6 * z4x, ns6 * x5y - c6 * z4y, ns6 * x5z - c6 * z4z
         tx, ty, tz = self.tool_p
         tx6 = d6 + tz  # the tool offset along z6 adds to d6
         if tx or ty:
@@ -169,7 +171,7 @@ class UrKinematics:
         nx, ny = math.sin(q1), -math.cos(q1)
         c = ny * z6z, -nx * z6z, nx * z6y - ny * z6x  # n x z6, n = (nx, ny, 0)
         _PACK_3(self._c, 0, *c)
-        cn = math.sqrt(float(self._c.dot(self._c)))  # numpy's dot, as the model's
+        cn = math.sqrt(float(self._c.dot(self._c)))  # numpy's dot: BLAS fuses multiply-adds
         if cn > 1e-6:
             k = 1.0 if math.sin(q5) >= 0.0 else -1.0
             z4 = (k * c[0] / cn, k * c[1] / cn, k * c[2] / cn)

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+import struct
+
 import numpy as np
 import osqp
 import scipy.sparse as sp
@@ -35,6 +38,9 @@ class OsqpBackend(QPBackend):
         self._l = np.empty(n + m)
         self._u = np.empty(n + m)
         self._l[n:] = -np.inf
+        # Floats into the bound buffers: the first n of [lb; -inf] and [ub; h].
+        self._pack_lower = struct.Struct(f"{n}d").pack_into
+        self._pack_upper = struct.Struct(f"{n + m}d").pack_into
         self._eps = eps
         self._solver: osqp.OSQP | None = None
         self._warm = False
@@ -51,11 +57,10 @@ class OsqpBackend(QPBackend):
     def _solve(self, H, f, G, h, lb, ub):
         n, m = self.n, self.m
         px = H.take(self._p_flat)
+        self._pack_lower(self._l, 0, *lb)
+        # OSQP scales a finite 1e20 badly: the rows that are off get +inf.
+        self._pack_upper(self._u, 0, *ub, *(math.inf if v >= INF else v for v in h))
         self._ax_G[:] = G.T
-        self._l[:n] = lb
-        self._u[:n] = ub
-        h = np.asarray(h, dtype=float)
-        self._u[n:] = np.where(h >= INF, np.inf, h)  # OSQP scales a finite 1e20 badly
         self._warm = self._solver is not None
         if self._solver is None:
             P = sp.csc_matrix(
@@ -78,6 +83,7 @@ class OsqpBackend(QPBackend):
                 max_iter=4000,
             )
         else:
+            # Ax goes in even when G is unchanged: OSQP's results depend on it (to rounding).
             self._solver.update(q=f, l=self._l, u=self._u, Px=px, Ax=self._ax)
         res = self._solver.solve(raise_error=False)
         self.iterations = int(res.info.iter)
