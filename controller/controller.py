@@ -236,7 +236,9 @@ class SingularityAwareController:
         else:
             code = "tracking"
         if self._smoother is not None:
-            x = self._smooth(x, np.array(lo), np.array(hi), G, np.array(h))
+            x = self._smoother.step_within(
+                x, np.array(lo), np.array(hi), G, np.array(h), self._qd_prev, _ROW_TOL
+            )
             qd = x.tolist()
         self._finish(qd, lo, hi, values, code, errors, True, inside)
         return x
@@ -296,20 +298,6 @@ class SingularityAwareController:
                 return None
         if qd != xs:
             x[:] = qd
-        return qd
-
-    def _smooth(self, qd, lo, hi, G, h) -> np.ndarray:
-        """ruckig's jerk-limited step toward ``qd``, kept inside the box and the rows; where
-        a hard bound cuts it, the bound wins and the jerk limit gives way for that step."""
-        y = self._smoother(qd)
-        if y is not None:
-            clipped = np.minimum(np.maximum(y, lo), hi)
-            if (G @ clipped - h).max() <= _ROW_TOL:
-                if np.array_equal(clipped, y):
-                    self._smoother.accept()
-                    return y
-                qd = clipped
-        self._smoother.accept(qd, (qd - np.array(self._qd_prev)) / self.dt)
         return qd
 
     def _finish(self, qd, lo, hi, values, code, errors, solved, inside) -> None:

@@ -18,21 +18,21 @@ import math
 
 import numpy as np
 
-from models.robots import RobotParams
-
 __all__ = ["JointBounds"]
-
-_NO_LIMIT = ((-math.inf,) * 6, (math.inf,) * 6)
 
 
 class JointBounds:
     """Box bounds ``lo <= qd <= hi`` for one robot, period ``dt`` and joint margin (rad).
 
-    Works on Python floats (the control loop's hot path); :meth:`active` explains a
+    ``robot``: anything with per-joint ``q_min``, ``q_max`` (rad), ``qd_max`` (rad/s) and
+    ``qdd_max`` (rad/s^2): a ``models.RobotParams`` or a ``models.ArmParams``. Works on
+    Python floats (the control loop's hot path); :meth:`active` explains a
     command afterwards.
     """
 
-    def __init__(self, robot: RobotParams, dt: float, margin_rad: float, speed_scale: float):
+    def __init__(self, robot, dt: float, margin_rad: float, speed_scale: float):
+        self.n = n = len(robot.q_min)
+        self._no_limit = ((-math.inf,) * n, (math.inf,) * n)
         v_max = np.array(robot.qd_max) * speed_scale
         two_a = np.array(robot.qdd_max)  # 2 a_p with a_p = qdd_max / 2
         self.v_max = tuple(v_max.tolist())
@@ -49,11 +49,11 @@ class JointBounds:
         self._free_hi = tuple((np.array(self.q_hi) - reach).tolist())
         # The same for every joint at once (the criterion when lo > hi, see compute).
         self.far = float((v_max**2 / two_a).max()) + float(v_max.max()) * dt
-        self._last = (*_NO_LIMIT, (0.0,) * 6)
+        self._last = (*self._no_limit, (0.0,) * n)
 
     def compute(self, q: list, qd_prev: list) -> tuple[list, list]:
-        """``(lo, hi)``: 6 floats each (rad/s) for the next command, from ``q`` (6 floats,
-        rad) and the previous command ``qd_prev`` (6 floats, rad/s)."""
+        """``(lo, hi)``: n floats each (rad/s) for the next command, from ``q`` (n floats,
+        rad) and the previous command ``qd_prev`` (n floats, rad/s)."""
         lo, hi = [], []
         consistent, near = True, False
         span = zip(q, qd_prev, self.a_dt, self.v_max, self._free_lo, self._free_hi)
@@ -68,7 +68,7 @@ class JointBounds:
             if not free_lo < x < free_hi:
                 near = True
         if consistent and not near:
-            self._last = (*_NO_LIMIT, qd_prev)
+            self._last = (*self._no_limit, qd_prev)
             return lo, hi
         if not consistent:
             # Where lo > hi, every joint gets the position bound unless all are far from
@@ -76,7 +76,7 @@ class JointBounds:
             far = self.far
             span = zip(q, self.q_lo, self.q_hi)
             if all(b - x > far and x - a > far for x, a, b in span):
-                self._last = (*_NO_LIMIT, qd_prev)
+                self._last = (*self._no_limit, qd_prev)
                 return lo, hi
         pos_lo = pos_hi = None
         sqrt, inv_dt = math.sqrt, self.inv_dt
@@ -84,7 +84,7 @@ class JointBounds:
             if consistent and a < x < b:
                 continue  # out of braking reach of both limits: the bound cannot bind
             if pos_lo is None:
-                pos_lo, pos_hi = [-math.inf] * 6, [math.inf] * 6
+                pos_lo, pos_hi = [-math.inf] * self.n, [math.inf] * self.n
             # min(sqrt(2 a_p max(D, 0)), D / dt) toward each limit.
             up, down, two_a = self.q_hi[i] - x, x - self.q_lo[i], self.two_a[i]
             brake, step = sqrt(two_a * (0.0 if 0.0 > up else up)), up * inv_dt
@@ -101,7 +101,7 @@ class JointBounds:
             else:
                 lo[i] = p_lo if p_lo > kin_lo else kin_lo
                 hi[i] = p_hi if p_hi < kin_hi else kin_hi
-        self._last = (*_NO_LIMIT, qd_prev) if pos_lo is None else (pos_lo, pos_hi, qd_prev)
+        self._last = (*self._no_limit, qd_prev) if pos_lo is None else (pos_lo, pos_hi, qd_prev)
         return lo, hi
 
     def active(self, qd, lo, hi, tol: float = 1e-9):

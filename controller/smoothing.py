@@ -17,6 +17,7 @@ class JerkLimiter:
     """
 
     def __init__(self, dof: int, dt: float, max_acceleration, max_jerk: float):
+        self._dt = dt
         self._otg = ruckig.Ruckig(dof, dt)
         self._inp = ruckig.InputParameter(dof)
         self._out = ruckig.OutputParameter(dof)
@@ -40,6 +41,21 @@ class JerkLimiter:
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
             return None
         return np.array(self._out.new_velocity)
+
+    def step_within(self, qd, lo, hi, G, h, qd_prev, row_tol: float) -> np.ndarray:
+        """ruckig's jerk-limited step toward ``qd`` (rad/s), kept inside the box ``lo``,
+        ``hi`` and the rows ``G x <= h`` (to ``row_tol``); where a hard bound cuts it, the
+        bound wins and the jerk limit gives way for that step (from ``qd_prev``)."""
+        y = self(qd)
+        if y is not None:
+            clipped = np.minimum(np.maximum(y, lo), hi)
+            if (G @ clipped - h).max() <= row_tol:
+                if np.array_equal(clipped, y):
+                    self.accept()
+                    return y
+                qd = clipped
+        self.accept(qd, (qd - np.asarray(qd_prev, dtype=float)) / self._dt)
+        return qd
 
     def accept(self, velocity: np.ndarray | None = None, acceleration=None) -> None:
         """Start the next cycle from ruckig's own output (no argument), or from what was

@@ -76,9 +76,15 @@ class ChainModel:
 
     def jacobian(self, q) -> np.ndarray:
         """Flange geometric Jacobian, rows [v (m/s); w (rad/s)], base frame, (..., 6, n)."""
+        return self.fk_and_jacobian(q)[1]
+
+    def fk_and_jacobian(self, q, tcp=None) -> tuple[np.ndarray, np.ndarray]:
+        """Pose (..., 4, 4) and geometric Jacobian (..., 6, n) of the flange, or of the point
+        and frame ``flange @ tcp`` when a (4, 4) ``tcp`` offset (m) is given; one FK pass."""
         F = self.frames(q)
+        T = F[..., -1, :, :] if tcp is None else F[..., -1, :, :] @ tcp
         A = np.concatenate([self.select_axes(F), F[..., -1:, :, :]], axis=-3)
-        return geometric_jacobian(A, F[..., -1, :3, 3])
+        return T, geometric_jacobian(A, T[..., :3, 3])
 
     def __repr__(self) -> str:
         return f"ChainModel({self.arm.name})"

@@ -35,7 +35,7 @@ def assert_hard_limits(robot, qs, qds, dt=0.002, qd0=None, rel=1e-9):
     vmax = np.array(robot.qd_max)
     amax = np.array(robot.qdd_max)
     assert np.all(np.abs(qds) <= vmax * (1 + rel)), np.abs(qds / vmax).max()
-    prev = np.vstack([np.zeros((1, 6)) if qd0 is None else qd0[None], qds[:-1]])
+    prev = np.vstack([np.zeros((1, qds.shape[1])) if qd0 is None else qd0[None], qds[:-1]])
     acc = np.abs(qds - prev) / dt
     assert np.all(acc <= amax * (1 + rel) + 1e-9), (acc / amax).max()
     assert np.all(qs >= np.array(robot.q_min) - 1e-9) and np.all(qs <= np.array(robot.q_max) + 1e-9)

@@ -264,6 +264,22 @@ def test_margins_vanish_on_the_singular_sets_and_gradients(rng):
         assert np.abs(ps.arm_measure_grad(q) - fd_grad(ps.arm_measure, q)).max() < 1e-8
 
 
+def test_shoulder_factor_on_floats_is_sqrt_of_sigma_from_j11(panda, rng):
+    """The control loop's float form against sqrt(det(J11 J11^T)) / |E| of the general
+    model (numpy determinants), and its gradient against central differences."""
+    shoulder = ps.ShoulderFactor(PANDA)
+    Q = random_configs(rng, PANDA, 50)
+    J11 = panda.j11(Q)
+    E = (D3 * A5 - A4 * D5) * np.cos(Q[:, 3]) - (A4 * A5 + D3 * D5) * np.sin(Q[:, 3])
+    ref = np.sqrt(np.linalg.det(J11 @ np.swapaxes(J11, -1, -2))) / np.abs(E)
+    for q, r in zip(Q, ref):
+        value, grad = shoulder(q.tolist())
+        assert abs(value - r) < 1e-9 * r  # the determinant route rounds to ~1e-11
+        fd = fd_grad(lambda x: shoulder(x.tolist())[0], q)
+        assert np.abs(np.array(grad) - fd).max() < 1e-8
+    assert shoulder([0.0, 0.0, np.pi / 2, -1.0, 0.0, 1.0, 0.0])[0] < 1e-15
+
+
 def test_closed_forms_reject_other_structures():
     with pytest.raises(ValueError, match="Panda's structure"):
         ps.margins(np.zeros(7), ur_as_arm(models.UR10E))
@@ -271,6 +287,8 @@ def test_closed_forms_reject_other_structures():
         ps.elbow_angles(replace(PANDA, d=(0.333, 0, 0.316, 0.01, 0.384, 0, 0)))
     with pytest.raises(ValueError, match="shape"):
         ps.margins(np.zeros(6))
+    with pytest.raises(ValueError, match="Panda's structure"):
+        ps.ShoulderFactor(ur_as_arm(models.UR10E))
 
 
 def test_truncated_panda_has_skew_wrist_axes():
