@@ -1,10 +1,10 @@
 """Numbers of the MuJoCo plant (sim.Plant): the servo's response to a 1 rad/s velocity step
 and the real-time factor of the physics at 2 kHz under 500 Hz commands.
 
-    python examples/plant_benchmark.py [--robot ur10e] [--seconds 10]
+    python examples/plant_benchmark.py [--robot ur10e|panda] [--seconds 10]
 
 Step response: from rest at three poses (the motions touch nothing), the command jumps to
-1 rad/s on one joint (the others hold 0), then on all six joints at once; ``settle`` is the
+1 rad/s on one joint (the others hold 0), then on all joints at once; ``settle`` is the
 time after which every joint's velocity stays within 0.01 rad/s (1 %) of its command,
 ``err`` the largest error after 0.2 s.
 Real-time factor: simulated over wall-clock time, best of three runs, in the empty cell
@@ -28,6 +28,11 @@ POSES = {
     "reaching": np.array([0.4, -1.9, 1.2, -2.0, -1.2, 0.3]),
     "elbow down": np.array([1.0, -2.0, -1.2, -1.2, 1.2, 0.3]),
 }
+PANDA_POSES = {
+    "tool down": np.array(sim.plant.PANDA_READY),
+    "reaching": np.array([0.4, 0.3, -0.3, -1.5, 0.4, 1.6, 0.3]),
+    "elbow up": np.array([-0.8, -0.3, 0.8, -2.2, -0.6, 1.2, -0.5]),
+}
 
 
 def step_response(plant: sim.Plant, q0: np.ndarray, cmd: np.ndarray, duration: float = 0.5):
@@ -46,10 +51,11 @@ def real_time_factor(plant: sim.Plant, seconds: float) -> tuple[float, float]:
     """``(real-time factor, microseconds per control period)``, best of three runs."""
     n = round(seconds / plant.dt)
     t = np.arange(n) * plant.dt
-    cmds = 0.3 * np.sin(2 * np.pi * 0.5 * t)[:, None] * np.array([1, -1, 1, -1, 1, -1])
+    signs = np.where(np.arange(plant.dof) % 2 == 0, 1.0, -1.0)
+    cmds = 0.3 * np.sin(2 * np.pi * 0.5 * t)[:, None] * signs
     best = np.inf
     for _ in range(3):
-        plant.reset(POSES["tool down"])
+        plant.reset(plant.home)
         start = time.perf_counter()
         for cmd in cmds:
             plant.step(cmd)
@@ -62,14 +68,17 @@ def main(argv=None) -> int:
     parser.add_argument("--robot", default="ur10e")
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated time per run")
     args = parser.parse_args(argv)
-    robot = models.get_robot(args.robot)
+    robot = (
+        models.get_arm(args.robot) if args.robot in models.ARMS else models.get_robot(args.robot)
+    )
+    poses = PANDA_POSES if robot is models.PANDA else POSES
 
     plant = sim.Plant.from_robot(robot)
     print(f"{robot.name}: physics {plant.timestep * 1e3:g} ms, control {plant.dt * 1e3:g} ms")
     print("1 rad/s velocity step (settle: all joints within 0.01 rad/s)")
-    for pose, q0 in POSES.items():
-        for joint in [*range(6), "all"]:
-            cmd = np.zeros(6)
+    for pose, q0 in poses.items():
+        for joint in [*range(plant.dof), "all"]:
+            cmd = np.zeros(plant.dof)
             cmd[slice(None) if joint == "all" else joint] = 1.0
             settle, err = step_response(plant, q0, cmd)
             label = "all joints" if joint == "all" else f"joint {joint + 1}"

@@ -1,7 +1,7 @@
 """spherify.models: robot parameters, kinematic models, singularity sets, analytic IK.
 
 The 7-DoF groundwork (``ArmParams``, ``PANDA``, ``ChainModel``, ``GeneralDecoupledModel``)
-is exported here; the controller and the plant still take UR ``RobotParams`` only.
+is exported here; :mod:`models.mjcf` and ``sim.Plant`` take an ``ArmParams`` as well.
 """
 
 from . import ik, panda_singularities, singularities, study

@@ -98,6 +98,16 @@ class ArmParams:
         """Frame n -> flange as a (4, 4) array (m)."""
         return np.array(self.flange)
 
+    @property
+    def reach(self) -> float:
+        """Upper bound of the distance from the shoulder (origin of DH frame 1) to the flange
+        (m): the lengths of the link offsets after frame 1 (``hypot(a_i, d_i)``, rows
+        2..n) and of the flange's offset, all in a line as if the arm were stretched. Scales
+        the work cell (:mod:`sim.scene`). The Panda's is 0.986 m; the largest distance its
+        joint limits allow is 0.858 m (Franka quotes 0.855 m)."""
+        links = sum(math.hypot(a, d) for a, d in zip(self.a[1:], self.d[1:]))
+        return links + float(np.linalg.norm(self.flange_matrix[:3, 3]))
+
 
 def ur_as_arm(robot: RobotParams) -> ArmParams:
     """The UR arm ``robot`` as a standard-DH :class:`ArmParams` (flange = DH frame 6)."""

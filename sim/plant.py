@@ -1,4 +1,8 @@
-"""``Plant``: a UR arm simulated in MuJoCo behind UR's joint-velocity (``speedj``) interface.
+"""``Plant``: an arm simulated in MuJoCo behind UR's joint-velocity (``speedj``) interface.
+
+The arm is a UR (:class:`~models.RobotParams`) or a general n-DoF arm
+(:class:`~models.ArmParams`, e.g. the 7-DoF Panda); ``n = plant.dof``, and every joint
+vector below has shape (n,).
 
 Every control period (``dt``, default 2 ms = 500 Hz) :meth:`Plant.step` takes a joint
 velocity command (rad/s) and runs the physics substeps (``timestep``, default 0.5 ms). The
@@ -27,16 +31,19 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from models.mjcf import JOINT_NAMES, SERVO_BANDWIDTH
-from models.robots import UR10E, RobotParams
+from models.arm import PANDA, ArmParams
+from models.mjcf import SERVO_BANDWIDTH, joint_names
+from models.robots import ROBOTS, UR10E, RobotParams
 from models.validation import as_pose
 
 from .scene import CUP_GEOM, TOOL_BODY, Cell, cell_mjcf, pick_place_cell, weld_name
 
-__all__ = ["Plant", "StepInfo", "HOME"]
+__all__ = ["Plant", "StepInfo", "HOME", "PANDA_READY", "home_configuration"]
 
-#: The pose after construction (rad): upper arm up, forearm level, tool pointing down.
+#: The UR pose after construction (rad): upper arm up, forearm level, tool pointing down.
 HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
+#: The Panda's ready pose (rad), franka_ros's start pose: elbow up, tool pointing down.
+PANDA_READY = (0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4)
 
 #: Largest ``bandwidth * timestep`` of the servo; coarser timesteps get a slower servo.
 _MAX_BANDWIDTH_STEP = 0.125
@@ -48,7 +55,7 @@ class StepInfo:
 
     ``qd_cmd``: the command received (rad/s); ``qd_applied``: after speed scaling;
     ``speed_scale``: the factor (1 when within ``qd_max``); ``velocity_saturated``:
-    ``speed_scale < 1``; ``torque_saturated``: (6,) bool, the joints whose servo torque was
+    ``speed_scale < 1``; ``torque_saturated``: (n,) bool, the joints whose servo torque was
     at ``tau_max`` at the end of the period; ``dropped``: the box the cup lost (too much load),
     or None.
     """
@@ -60,6 +67,21 @@ class StepInfo:
     velocity_saturated: bool
     torque_saturated: np.ndarray
     dropped: str | None = None
+
+
+def home_configuration(robot: RobotParams | ArmParams) -> np.ndarray:
+    """The pose (n,) (rad) a :class:`Plant` of ``robot`` starts in: :data:`HOME` for a UR
+    (also as an ``ArmParams``), :data:`PANDA_READY` for the Panda; the middle of the joint
+    range for other arms, or if that pose is outside ``robot``'s joint limits."""
+    if not isinstance(robot, (RobotParams, ArmParams)):
+        raise ValueError(f"robot must be a RobotParams or an ArmParams, got {type(robot).__name__}")
+    lo, hi = np.array(robot.q_min), np.array(robot.q_max)
+    named = {PANDA.name: PANDA_READY, **{name: HOME for name in ROBOTS}}.get(robot.name)
+    if named is not None and len(named) == robot.dof:
+        q = np.array(named)
+        if np.all((lo <= q) & (q <= hi)):
+            return q
+    return (lo + hi) / 2.0
 
 
 def _vector(value, n: int, name: str) -> np.ndarray:
@@ -94,27 +116,31 @@ def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 class Plant:
-    """A UR arm in a work cell (:mod:`sim.scene`), stepped at the control period ``dt``.
+    """An arm in a work cell (:mod:`sim.scene`), stepped at the control period ``dt``.
 
-    ``robot``: the arm's parameters; ``scene``: a :class:`sim.scene.Cell` (default:
+    ``robot``: the arm's parameters (:class:`~models.RobotParams` or
+    :class:`~models.ArmParams`); ``scene``: a :class:`sim.scene.Cell` (default:
     :func:`sim.scene.pick_place_cell` of ``robot``); ``dt``: control period (s), a whole
     number of physics steps ``timestep`` (s). The servo's bandwidth is
     :data:`models.mjcf.SERVO_BANDWIDTH`, lowered for timesteps above 0.5 ms.
 
     ``model`` and ``data`` are MuJoCo's ``MjModel`` and ``MjData`` (for rendering and
-    inspection); the arm's joints are the first six of ``qpos`` and ``qvel``.
+    inspection); the arm's joints are the first ``dof`` of ``qpos`` and ``qvel``. ``home``:
+    the pose after construction (:func:`home_configuration`).
     """
 
     def __init__(
         self,
-        robot: RobotParams = UR10E,
+        robot: RobotParams | ArmParams = UR10E,
         scene: Cell | None = None,
         *,
         dt: float = 0.002,
         timestep: float = 0.0005,
     ):
-        if not isinstance(robot, RobotParams):
-            raise ValueError(f"robot must be a RobotParams, got {type(robot).__name__}")
+        if not isinstance(robot, (RobotParams, ArmParams)):
+            raise ValueError(
+                f"robot must be a RobotParams or an ArmParams, got {type(robot).__name__}"
+            )
         dt, timestep = float(dt), float(timestep)
         if not (math.isfinite(timestep) and timestep > 0.0):
             raise ValueError(f"timestep must be positive (s), got {timestep}")
@@ -123,7 +149,7 @@ class Plant:
         n_sub = round(dt / timestep)
         if n_sub < 1 or abs(n_sub * timestep - dt) > 1e-9 * dt:
             raise ValueError(f"dt ({dt} s) must be a whole multiple of timestep ({timestep} s)")
-        self.robot = robot
+        self.robot, self.dof = robot, robot.dof
         self.cell = pick_place_cell(robot) if scene is None else scene
         if not isinstance(self.cell, Cell):
             raise ValueError(f"scene must be a sim.scene.Cell, got {type(scene).__name__}")
@@ -135,7 +161,8 @@ class Plant:
         self._index()
         self._last: StepInfo | None = None
         self.n_velocity_saturated = 0  # control periods whose command was scaled down
-        self.reset(HOME)
+        self.home = home_configuration(robot)
+        self.reset(self.home)
 
     @classmethod
     def ur10e(cls, scene: Cell | None = None, **kwargs) -> Plant:
@@ -143,27 +170,35 @@ class Plant:
         return cls(UR10E, scene, **kwargs)
 
     @classmethod
-    def from_robot(cls, robot: RobotParams, scene: Cell | None = None, **kwargs) -> Plant:
+    def panda(cls, scene: Cell | None = None, **kwargs) -> Plant:
+        """The Franka Panda plant (keyword arguments of :class:`Plant`)."""
+        return cls(PANDA, scene, **kwargs)
+
+    @classmethod
+    def from_robot(
+        cls, robot: RobotParams | ArmParams, scene: Cell | None = None, **kwargs
+    ) -> Plant:
         """The plant of ``robot`` in ``scene`` (keyword arguments of :class:`Plant`)."""
         return cls(robot, scene, **kwargs)
 
     def _index(self) -> None:
         m, d = self.model, self.data
         obj = mujoco.mjtObj
-        jids = [mujoco.mj_name2id(m, obj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
-        refs = [mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{n}_ref") for n in JOINT_NAMES]
-        vels = [mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{n}_vel") for n in JOINT_NAMES]
+        n, names = self.dof, joint_names(self.robot)
+        jids = [mujoco.mj_name2id(m, obj.mjOBJ_JOINT, j) for j in names]
+        refs = [mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{j}_ref") for j in names]
+        vels = [mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{j}_vel") for j in names]
         # The arm comes first in every generated model: its state is a slice of MjData's.
         if not (
-            list(m.jnt_qposadr[jids]) == list(m.jnt_dofadr[jids]) == list(range(6))
-            and refs == list(range(0, 12, 2))
-            and vels == list(range(1, 12, 2))
-            and list(m.actuator_actadr[refs]) == list(range(6))
+            list(m.jnt_qposadr[jids]) == list(m.jnt_dofadr[jids]) == list(range(n))
+            and refs == list(range(0, 2 * n, 2))
+            and vels == list(range(1, 2 * n, 2))
+            and list(m.actuator_actadr[refs]) == list(range(n))
         ):
             raise RuntimeError("unexpected layout of the arm in the MuJoCo model")
-        self._qpos, self._qvel, self._act = d.qpos[:6], d.qvel[:6], d.act[:6]
-        self._ctrl_ref, self._ctrl_vel = d.ctrl[0:12:2], d.ctrl[1:12:2]
-        self._qfrc = d.qfrc_actuator[:6]
+        self._qpos, self._qvel, self._act = d.qpos[:n], d.qvel[:n], d.act[:n]
+        self._ctrl_ref, self._ctrl_vel = d.ctrl[0 : 2 * n : 2], d.ctrl[1 : 2 * n : 2]
+        self._qfrc = d.qfrc_actuator[:n]
         tau_max, qd_max = np.array(self.robot.tau_max), np.array(self.robot.qd_max)
         self._tau_saturated = tau_max * (1.0 - 1e-9)
         self._max_error = 2.0 * tau_max / m.actuator_gainprm[refs, 0]
@@ -197,8 +232,8 @@ class Plant:
         """Put the arm at ``q0`` (rad) moving at ``qd0`` (rad/s, default 0), the servo's
         reference on it, the boxes at their poses in the cell, the gripper released, time 0.
         Targets keep the poses :meth:`set_target_pose` gave them."""
-        q0 = _vector(q0, 6, "q0")
-        qd0 = np.zeros(6) if qd0 is None else _vector(qd0, 6, "qd0")
+        q0 = _vector(q0, self.dof, "q0")
+        qd0 = np.zeros(self.dof) if qd0 is None else _vector(qd0, self.dof, "qd0")
         if np.any(q0 < self._q_lo) or np.any(q0 > self._q_hi):
             raise ValueError(f"q0 must be within the joint limits, got {q0}")
         mujoco.mj_resetData(self.model, self.data)
@@ -210,7 +245,7 @@ class Plant:
         self._ctrl_vel[:] = qd_applied
         self._holding = None
         mujoco.mj_forward(self.model, self.data)
-        self._last = StepInfo(0.0, qd0, qd_applied, scale, scale < 1.0, np.zeros(6, bool))
+        self._last = StepInfo(0.0, qd0, qd_applied, scale, scale < 1.0, np.zeros(self.dof, bool))
         self.n_velocity_saturated = 0
 
     def _scale(self, qd: np.ndarray) -> tuple[np.ndarray, float]:
@@ -221,8 +256,8 @@ class Plant:
         return qd * (1.0 / ratio), 1.0 / ratio
 
     def step(self, qd_cmd) -> StepInfo:
-        """Apply the joint velocity command ``qd_cmd`` (6,) (rad/s) for one control period."""
-        qd_cmd = _vector(qd_cmd, 6, "qd_cmd")
+        """Apply the joint velocity command ``qd_cmd`` (n,) (rad/s) for one control period."""
+        qd_cmd = _vector(qd_cmd, self.dof, "qd_cmd")
         qd, scale = self._scale(qd_cmd)
         self._ctrl_ref[:] = qd
         self._ctrl_vel[:] = qd
@@ -249,17 +284,17 @@ class Plant:
 
     @property
     def q(self) -> np.ndarray:
-        """Joint positions (6,) (rad), the DH angles."""
+        """Joint positions (n,) (rad), the DH angles."""
         return self._qpos.copy()
 
     @property
     def qd(self) -> np.ndarray:
-        """Joint velocities (6,) (rad/s)."""
+        """Joint velocities (n,) (rad/s)."""
         return self._qvel.copy()
 
     @property
     def tau(self) -> np.ndarray:
-        """Joint torques of the servo (6,) (N m), gravity compensation included."""
+        """Joint torques of the servo (n,) (N m), gravity compensation included."""
         return self._qfrc.copy()
 
     @property
@@ -285,7 +320,7 @@ class Plant:
 
     @property
     def flange_pose(self) -> np.ndarray:
-        """Pose (4, 4) of the flange (tool0, DH frame 6) in the base frame."""
+        """Pose (4, 4) of the flange (UR: tool0, DH frame 6) in the base frame."""
         return self._site_pose(self._flange)
 
     @property
@@ -306,12 +341,12 @@ class Plant:
         mujoco.mj_kinematics(m, self.data)
 
     def jacobian_tcp(self) -> np.ndarray:
-        """MuJoCo's TCP Jacobian (6, 6), rows [v (m/s); w (rad/s)] in the base frame."""
-        m, d = self.model, self.data
+        """MuJoCo's TCP Jacobian (6, n), rows [v (m/s); w (rad/s)] in the base frame."""
+        m, d, n = self.model, self.data, self.dof
         jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
         mujoco.mj_jacSite(m, d, jacp, jacr, self._tcp)
         R = self._base_inv[:3, :3]
-        return np.vstack([R @ jacp[:, :6], R @ jacr[:, :6]])
+        return np.vstack([R @ jacp[:, :n], R @ jacr[:, :n]])
 
     def sigma_min(self) -> float:
         """Smallest singular value of :meth:`jacobian_tcp` (mixed units m and 1)."""

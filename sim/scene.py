@@ -1,4 +1,5 @@
-"""The pick-and-place work cell: a UR arm on a pedestal in the middle of a table, free boxes,
+"""The pick-and-place work cell: an arm (a UR or a general :class:`~models.ArmParams`, e.g.
+the Panda) on a pedestal in the middle of a table, free boxes,
 place targets, a vacuum gripper, lights and a camera (MJCF built from dataclasses;
 :func:`write_scene_asset` rewrites the committed ``models/mjcf/scene_pick_place.xml``).
 
@@ -28,7 +29,16 @@ from pathlib import Path
 
 import numpy as np
 
-from models.mjcf import COLLISION_BITS, SERVO_BANDWIDTH, asset_path, robot_tree
+from models.arm import ArmParams
+from models.mjcf import (
+    COLLISION_BITS,
+    SERVO_BANDWIDTH,
+    asset_path,
+    flange_offset,
+    link_names,
+    pose_attrib,
+    robot_tree,
+)
 from models.mjcf import fmt_number as _num
 from models.mjcf import fmt_vector as _vec
 from models.mjcf import sub_element as _sub
@@ -180,7 +190,7 @@ class Cell:
             half = _finite(self.table_half, "table_half", 1, positive=True)[0]
             object.__setattr__(self, "table_half", half)
 
-    def table_half_for(self, robot: RobotParams) -> float:
+    def table_half_for(self, robot: RobotParams | ArmParams) -> float:
         """Half side (m) of the table for ``robot``."""
         return self.table_half if self.table_half is not None else 0.85 * robot.reach + 0.05
 
@@ -197,7 +207,7 @@ class Cell:
         )
 
 
-def pick_place_cell(robot: RobotParams = UR10E) -> Cell:
+def pick_place_cell(robot: RobotParams | ArmParams = UR10E) -> Cell:
     """The default cell: three boxes (small, medium, large) on the +x side of the base and
     three targets on the -x side, at distances scaled by ``robot.reach``."""
     k = robot.reach / UR10E.reach
@@ -242,9 +252,10 @@ def _camera_axes(pos: np.ndarray, lookat: np.ndarray) -> str:
     return _vec(x, y)
 
 
-def _add_tool(wrist: ET.Element, robot: RobotParams, tool: VacuumGripper) -> None:
-    """The gripper body at the flange (DH frame 6, z out of the flange)."""
-    body = _sub(wrist, "body", name=TOOL_BODY, pos=_vec(0, 0, robot.d6), gravcomp="1")
+def _add_tool(wrist: ET.Element, robot: RobotParams | ArmParams, tool: VacuumGripper) -> None:
+    """The gripper body at the flange (in the last link, z out of the flange)."""
+    pose = pose_attrib(flange_offset(robot))
+    body = _sub(wrist, "body", name=TOOL_BODY, **pose, gravcomp="1")
     z0, z1 = 0.0, tool.adapter_length
     z2 = z1 + tool.stem_length
     z3 = z2 + tool.cup_height
@@ -268,7 +279,7 @@ def _add_tool(wrist: ET.Element, robot: RobotParams, tool: VacuumGripper) -> Non
 
 
 def cell_mjcf(
-    robot: RobotParams = UR10E,
+    robot: RobotParams | ArmParams = UR10E,
     cell: Cell | None = None,
     *,
     timestep: float = 0.0005,
@@ -391,7 +402,7 @@ def cell_mjcf(
     base.set("pos", _vec(0, 0, base_z))
     world.append(base)
     if cell.tool is not None:
-        _add_tool(base.find(".//body[@name='wrist_3_link']"), robot, cell.tool)
+        _add_tool(base.find(f".//body[@name='{link_names(robot)[-1]}']"), robot, cell.tool)
 
     for box in cell.boxes:
         body = _sub(

@@ -96,3 +96,15 @@ def test_ur_as_arm_rejects_other_types():
 def test_frozen():
     with pytest.raises(AttributeError):
         PANDA.d = (0.0,) * 7
+
+
+@pytest.mark.parametrize("arm", [PANDA, ur_as_arm(models.UR10E)], ids=lambda a: a.name)
+def test_reach_bounds_the_shoulder_to_flange_distance(arm, rng):
+    # sampled distances from DH frame 1 to the flange stay below it; the Panda's largest
+    # is Franka's published 855 mm reach, the bound 0.986 m
+    F = models.ChainModel(arm).frames(rng.uniform(arm.q_min, arm.q_max, (20000, arm.dof)))
+    distance = np.linalg.norm(F[:, -1, :3, 3] - F[:, 1, :3, 3], axis=1)
+    assert distance.max() <= arm.reach < 1.25 * distance.max()
+    if arm is PANDA:
+        assert arm.reach == pytest.approx(0.316 + 0.0825 + math.hypot(0.0825, 0.384) + 0.195)
+        assert distance.max() == pytest.approx(0.855, abs=0.01)

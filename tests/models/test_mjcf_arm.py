@@ -1,0 +1,165 @@
+"""The MJCF of a general arm (ArmParams: the Panda, modified DH; a UR as a standard-DH arm)
+against ChainModel, MuJoCo's own inertia matrix and the arm's data."""
+
+import functools
+
+import mujoco
+import numpy as np
+import pytest
+
+import models
+from models import mjcf
+from models.arm import PANDA, ArmParams, ur_as_arm
+from models.se3 import rot_x, rot_z
+from tests.conftest import random_configs
+
+ARMS = {"panda": PANDA, "ur5e_as_arm": ur_as_arm(models.UR5E)}
+
+
+@pytest.fixture(params=sorted(ARMS), ids=str)
+def arm(request):
+    return ARMS[request.param]
+
+
+@functools.cache
+def _model(name, with_tool=False):
+    return mujoco.MjModel.from_xml_string(
+        mjcf.robot_mjcf(ARMS[name], tcp=_tool() if with_tool else None)
+    )
+
+
+def _compile(arm, with_tool=False):
+    model = _model(next(k for k, v in ARMS.items() if v is arm), with_tool)
+    return model, mujoco.MjData(model)
+
+
+def _site_pose(model, data, name):
+    site = model.site(name).id
+    T = np.eye(4)
+    T[:3, :3] = data.site_xmat[site].reshape(3, 3)
+    T[:3, 3] = data.site_xpos[site]
+    return T
+
+
+def _tool():
+    T = np.eye(4)
+    T[:3, :3] = rot_x(0.3) @ rot_z(-1.1)
+    T[:3, 3] = (0.01, -0.02, 0.15)
+    return T
+
+
+def test_flange_and_tcp_sites_match_chain_fk(arm, rng):
+    tool = _tool()
+    model, data = _compile(arm, with_tool=True)
+    chain = models.ChainModel(arm)
+    assert model.nq == model.nv == arm.dof
+    for q in random_configs(rng, arm, 50):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        T = chain.fk(q)
+        assert np.abs(_site_pose(model, data, "flange") - T).max() < 1e-12
+        assert np.abs(_site_pose(model, data, "tcp") - T @ tool).max() < 1e-12
+        assert np.abs(_site_pose(model, data, "base") - np.eye(4)).max() == 0.0
+
+
+def test_site_jacobian_matches_chain_jacobian(arm, rng):
+    model, data = _compile(arm)
+    site = model.site("flange").id
+    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    chain = models.ChainModel(arm)
+    for q in random_configs(rng, arm, 50):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_jacSite(model, data, jacp, jacr, site)
+        assert np.abs(np.vstack([jacp, jacr]) - chain.jacobian(q)).max() < 1e-12
+
+
+def test_names_limits_masses_and_centres_of_mass_are_the_arm_data(arm, rng):
+    model, data = _compile(arm)
+    names = mjcf.joint_names(arm)
+    assert names == tuple(f"joint{i}" for i in range(1, arm.dof + 1))
+    assert [model.joint(i).name for i in range(model.njnt)] == list(names)
+    assert [model.body(i + 2).name for i in range(arm.dof)] == list(mjcf.link_names(arm))
+    assert [model.actuator(i).name for i in range(model.nu)] == [
+        f"{j}_{kind}" for j in names for kind in ("ref", "vel")
+    ]
+    assert np.array_equal(model.jnt_range, np.column_stack([arm.q_min, arm.q_max]))
+    assert np.array_equal(model.jnt_actfrcrange[:, 1], arm.tau_max)
+    assert np.all(model.jnt_actfrclimited) and np.all(model.body_gravcomp[2:] == 1.0)
+    assert np.array_equal(model.actuator_ctrlrange[0::2, 1], arm.qd_max)
+    assert np.array_equal(model.actuator_actrange[0::2], model.jnt_range)
+    assert np.allclose(model.body_mass[2:], arm.masses, rtol=1e-15)
+    # centre of mass of link i in the world: the DH link frame i (either convention) times
+    # arm.coms[i], from the chain's frames
+    chain = models.ChainModel(arm)
+    for q in random_configs(rng, arm, 5):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        F = chain.frames(q)
+        for i in range(arm.dof):
+            expected = F[i + 1, :3, :3] @ arm.coms[i] + F[i + 1, :3, 3]
+            assert np.abs(data.xipos[i + 2] - expected).max() < 1e-12
+
+
+def test_link_inertias_are_physical(arm):
+    model, _ = _compile(arm)
+    inertia = model.body_inertia[2:]
+    assert np.all(inertia > 0.0)
+    a, b, c = inertia.T
+    assert np.all((a + b >= c) & (b + c >= a) & (a + c >= b))  # triangle inequality
+
+
+def test_servo_is_critically_damped_on_the_largest_joint_inertia(arm, rng):
+    model, data = _compile(arm)
+    largest = np.zeros(arm.dof)
+    M = np.zeros((arm.dof, arm.dof))
+    for q in random_configs(rng, arm, 1000):
+        data.qpos[:] = q
+        mujoco.mj_forward(model, data)
+        mujoco.mj_fullM(model, data, M)
+        largest = np.maximum(largest, np.diag(M))
+    inertia = mjcf.joint_inertia_bound(arm)
+    assert inertia.shape == (arm.dof,)
+    assert np.all(largest <= 1.01 * inertia) and np.all(largest >= 0.9 * inertia)
+    kp, kv = model.actuator_gainprm[0::2, 0], model.actuator_gainprm[1::2, 0]
+    assert np.allclose(kv**2, 4.0 * kp * inertia, rtol=1e-9)
+    assert np.allclose(np.sqrt(kp / inertia), mjcf.SERVO_BANDWIDTH, rtol=1e-9)
+
+
+def test_flange_offset_is_the_flange_in_the_last_link(arm, rng):
+    model, data = _compile(arm)
+    q = random_configs(rng, arm, 1)[0]
+    data.qpos[:] = q
+    mujoco.mj_kinematics(model, data)
+    last = model.body(mjcf.link_names(arm)[-1]).id
+    T_last = np.eye(4)
+    T_last[:3, :3] = data.xmat[last].reshape(3, 3)
+    T_last[:3, 3] = data.xpos[last]
+    expected = models.ChainModel(arm).fk(q)
+    assert np.abs(T_last @ mjcf.flange_offset(arm) - expected).max() < 1e-12
+
+
+def test_ur_names_are_unchanged():
+    assert mjcf.joint_names(models.UR10E) == mjcf.JOINT_NAMES
+    assert mjcf.link_names(models.UR10E) == mjcf.LINK_NAMES
+    assert np.array_equal(mjcf.flange_offset(models.UR10E)[:3, 3], (0, 0, models.UR10E.d6))
+
+
+def test_committed_panda_asset_is_the_generated_one():
+    # python -m models.mjcf rewrites it
+    assert mjcf.asset_path("panda").read_text() == mjcf.robot_mjcf(PANDA)
+
+
+def test_bad_arguments_raise_value_error():
+    for fn in (mjcf.robot_mjcf, mjcf.joint_names, mjcf.link_names, mjcf.flange_offset):
+        with pytest.raises(ValueError, match="robot"):
+            fn("panda")
+    with pytest.raises(ValueError, match="tcp"):
+        mjcf.robot_mjcf(PANDA, tcp=np.eye(3))
+    with pytest.raises(ValueError, match="bandwidth"):
+        mjcf.servo_gains(PANDA, bandwidth=0.0)
+    limits = {"q_min": -2.0, "q_max": 2.0, "qd_max": 1.0, "tau_max": 10.0}
+    bare = ArmParams("bare", True, (0.3, 0.0), (0.0, 0.2), (0.0, 1.5708), **limits)  # no masses
+    with pytest.raises(ValueError, match="masses"):
+        mjcf.robot_mjcf(bare)
