@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import controller
+from models.arm import ArmParams
 from models.robots import RobotParams
 
 from .baselines import DlsBaseline, MinkBaseline, ServoBaseline
@@ -24,15 +25,21 @@ def resolve_names(names) -> list[str]:
     return list(dict.fromkeys(out))
 
 
-def make_controller(name: str, robot: RobotParams, dt: float, tcp_offset=None):
+def make_controller(name: str, robot: RobotParams | ArmParams, dt: float, tcp_offset=None):
     """A controller with ``step(q, target_pose, twist=None) -> qd`` and ``reset(qd0=None)``.
 
-    ``tcp_offset`` (4, 4): flange -> TCP, given to every controller that tracks the TCP.
+    ``robot``: a UR (:class:`SingularityAwareController`) or a 7-DoF ``ArmParams``
+    (:class:`ArmController`, task "tcp" only). ``tcp_offset`` (4, 4): flange -> TCP, given
+    to every controller that tracks the TCP.
     """
     (name,) = resolve_names([name])
     if name.startswith("spherify-"):
         task = name.split("-", 1)[1]
         cfg = controller.ControllerConfig(task=task, tcp_offset=tcp_offset)
+        if isinstance(robot, ArmParams):
+            if task != "tcp":
+                raise ValueError(f"{name}: the 7-DoF controller has the 'tcp' task only")
+            return controller.ArmController(robot, dt, cfg)
         return controller.SingularityAwareController(robot, dt, cfg)
     if name == "mink":
         return MinkBaseline(robot, dt, solver="daqp", tcp_offset=tcp_offset)

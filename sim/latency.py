@@ -6,6 +6,8 @@ orientation, starting at rest on the reference; each controller integrates its o
 ``q`` and the target to a command (for mink: ``Configuration.update``, ``set_target`` and
 ``solve_ik``), over ``steps`` steps after ``warmup`` steps, controllers interleaved so that
 machine noise hits them alike. Reported: p50, p99, max (us) and ratios to mink (daqp).
+For the 7-DoF ``models.PANDA`` the same circle starts at its ready pose, and ours is the
+:class:`controller.ArmController` (task "tcp"; mink gets its posture task).
 """
 
 from __future__ import annotations
@@ -18,10 +20,19 @@ import numpy as np
 
 import controller
 import models
+from models.arm import ArmParams
+from models.chain import ChainModel
 
-__all__ = ["LatencyRow", "reference_path", "run_latency_benchmark"]
+__all__ = ["LatencyRow", "reference_path", "run_latency_benchmark", "start_configuration"]
 
 Q_START = np.array([0.3, -1.3, 1.6, -1.9, -1.57, 0.2])
+#: The Panda's ready pose (rad), the start of its circle.
+Q_START_ARM = np.array([0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4])
+
+
+def start_configuration(robot: models.RobotParams | ArmParams) -> np.ndarray:
+    """Where the benchmark's circle starts (rad)."""
+    return Q_START_ARM.copy() if isinstance(robot, ArmParams) else Q_START.copy()
 
 
 @dataclass
@@ -33,9 +44,11 @@ class LatencyRow:
     fallbacks: int = 0
 
 
-def reference_path(robot: models.RobotParams, steps: int, dt: float) -> np.ndarray:
+def reference_path(robot: models.RobotParams | ArmParams, steps: int, dt: float) -> np.ndarray:
     """TCP poses (steps, 4, 4): a circle of radius 0.15 m at 0.5 Hz with a turning tool."""
-    T0 = models.DHModel(robot).fk(Q_START)
+    q0 = start_configuration(robot)
+    arm = isinstance(robot, ArmParams)
+    T0 = ChainModel(robot).fk(q0) if arm else models.DHModel(robot).fk(q0)
     t = np.arange(steps) * dt
     w = 2 * math.pi * 0.5
     poses = np.repeat(T0[None], steps, axis=0)
@@ -51,11 +64,15 @@ def reference_path(robot: models.RobotParams, steps: int, dt: float) -> np.ndarr
 
 def _contenders(robot, dt, include_mink: bool):
     out = []
-    for task in ("tcp", "decoupled"):
+    arm = isinstance(robot, ArmParams)
+    for task in ("tcp",) if arm else ("tcp", "decoupled"):
         solvers = ["daqp", "osqp"] + (["proxqp"] if controller.qp.proxqp_available() else [])
         for solver in solvers:
             cfg = controller.ControllerConfig(task=task, solver=solver)
-            ctl = controller.SingularityAwareController(robot, dt, cfg)
+            if arm:
+                ctl = controller.ArmController(robot, dt, cfg)
+            else:
+                ctl = controller.SingularityAwareController(robot, dt, cfg)
             out.append((f"spherify-{task} ({solver})", ctl.step, ctl))
     if include_mink:
         from sim.baselines.mink_ik import MinkBaseline
@@ -67,7 +84,7 @@ def _contenders(robot, dt, include_mink: bool):
 
 
 def run_latency_benchmark(
-    robot: models.RobotParams = models.UR10E,
+    robot: models.RobotParams | ArmParams = models.UR10E,
     steps: int = 10_000,
     warmup: int = 500,
     dt: float = 0.002,
@@ -78,7 +95,7 @@ def run_latency_benchmark(
         raise ValueError(f"steps must be >= 1 and warmup >= 0, got {steps}, {warmup}")
     path = reference_path(robot, steps + warmup, dt)
     entries = _contenders(robot, dt, include_mink)
-    states = [Q_START.copy() for _ in entries]
+    states = [start_configuration(robot) for _ in entries]
     times = np.zeros((len(entries), steps), dtype=np.int64)
     fallbacks = [0] * len(entries)
     clock = time.perf_counter_ns

@@ -2,10 +2,12 @@
 
 Measured on the plant's true state each control step: band entries (steps inside
 ``models.singularities.BANDS``), minimum margins (elbow and wrist as the angle to the
-nearest multiple of pi, shoulder ``|S|`` in m), minimum ``sigma_min`` of MuJoCo's TCP
-Jacobian, peak joint speed over the limit, limit violations of the *commands* (speed or
-acceleration beyond the limit by more than 1e-9 relative) and of the joint positions, TCP
-tracking error and the controller's step latency.
+nearest multiple of pi, shoulder ``|S|`` in m; for a 7-DoF ``models.ArmParams`` the
+decoupled sets of ``models.panda_singularities`` with the same bands: elbow ``|sin(q4 -
+q4s)|``, wrist ``|sin q6|`` below sin 2 deg, shoulder ``sqrt(Sigma)`` below 0.02 m),
+minimum ``sigma_min`` of MuJoCo's TCP Jacobian, peak joint speed over the limit, limit
+violations of the *commands* (speed or acceleration beyond the limit by more than 1e-9
+relative) and of the joint positions, TCP tracking error and the controller's latency.
 """
 
 from __future__ import annotations
@@ -14,7 +16,8 @@ import math
 
 import numpy as np
 
-from models import singularities
+from models import panda_singularities, singularities
+from models.arm import ArmParams
 from models.robots import RobotParams
 
 __all__ = ["RunRecorder", "REL_TOL"]
@@ -33,8 +36,11 @@ def _angle_to_pi_multiple(x: float) -> float:
 class RunRecorder:
     """Accumulates the metrics of one run, one control step at a time."""
 
-    def __init__(self, robot: RobotParams, dt: float):
+    def __init__(self, robot: RobotParams | ArmParams, dt: float):
         self.robot, self.dt = robot, dt
+        self._distances = (
+            self._arm_distances if isinstance(robot, ArmParams) else self._ur_distances
+        )
         self._v_max = np.array(robot.qd_max)
         self._a_max = np.array(robot.qdd_max)
         self._q_lo, self._q_hi = np.array(robot.q_min), np.array(robot.q_max)
@@ -61,11 +67,7 @@ class RunRecorder:
         q = np.asarray(q, dtype=float)
         qd = np.asarray(qd_cmd, dtype=float)
         self.steps += 1
-        elbow = _angle_to_pi_multiple(q[2])
-        wrist = _angle_to_pi_multiple(q[4])
-        shoulder = abs(
-            float(singularities.margins_with_gradients_floats(q.tolist(), self.robot)[0][2])
-        )
+        elbow, wrist, shoulder = self._distances(q)
         inside = {
             "elbow": elbow < _BAND_ELBOW,
             "wrist": wrist < _BAND_WRIST,
@@ -92,6 +94,18 @@ class RunRecorder:
             self._err2 += float(tcp_error_m) ** 2
             self._err_n += 1
             self.final_error_m = float(tcp_error_m)
+
+    def _ur_distances(self, q: np.ndarray) -> tuple[float, float, float]:
+        """Elbow and wrist angles to the singular sets (rad) and ``|S|`` (m) of a UR."""
+        shoulder = singularities.margins_with_gradients_floats(q.tolist(), self.robot)[0][2]
+        return _angle_to_pi_multiple(q[2]), _angle_to_pi_multiple(q[4]), abs(shoulder)
+
+    def _arm_distances(self, q: np.ndarray) -> tuple[float, float, float]:
+        """The same for the Panda's decoupled sets: elbow and wrist angles (rad), the
+        shoulder factor ``sqrt(Sigma)`` (m)."""
+        m = panda_singularities.margins(q, self.robot)
+        angle = lambda s: abs(math.asin(max(-1.0, min(1.0, float(s)))))  # noqa: E731
+        return angle(m["elbow"]), angle(m["wrist"]), float(m["shoulder"])
 
     @property
     def limit_violations(self) -> int:

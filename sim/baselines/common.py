@@ -8,6 +8,8 @@ import numpy as np
 
 from controller.controller import rotation_error
 from controller.ur_kinematics import UrKinematics
+from models.arm import ArmParams
+from models.chain import ChainModel
 from models.robots import RobotParams
 
 __all__ = ["TwistLaw", "scale_to_speed_limits"]
@@ -15,32 +17,46 @@ __all__ = ["TwistLaw", "scale_to_speed_limits"]
 
 class TwistLaw:
     """The same task law as our controller's: ``v = twist_ff + kp e``, capped at ``v_max``
-    (m/s) and ``w_max`` (rad/s), with the TCP Jacobian from the closed-form kinematics
-    (``tcp_offset``: 4x4 flange -> TCP)."""
+    (m/s) and ``w_max`` (rad/s), with the TCP Jacobian (6, n) from the closed-form UR
+    kinematics or, for an :class:`ArmParams`, its DH chain (``tcp_offset``: 4x4 flange ->
+    TCP)."""
 
     def __init__(
         self,
-        robot: RobotParams,
+        robot: RobotParams | ArmParams,
         kp: float = 10.0,
         v_max: float = 1.5,
         w_max: float = 3.0,
         tcp_offset=None,
     ):
-        self.kin = UrKinematics(robot, tcp_offset)
+        if isinstance(robot, ArmParams):
+            self._chain = ChainModel(robot)
+            self._tcp = np.eye(4) if tcp_offset is None else np.asarray(tcp_offset, dtype=float)
+        else:
+            self._chain, self._kin = None, UrKinematics(robot, tcp_offset)
         self.kp, self.v_max, self.w_max = kp, v_max, w_max
 
+    def pose_and_jacobian(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """TCP position (3,) m, rotation (3, 3) and Jacobian (6, n) at ``q`` (rad)."""
+        q = np.asarray(q, dtype=float)
+        if self._chain is not None:
+            T, J = self._chain.fk_and_jacobian(q, self._tcp)
+            return T[:3, 3], T[:3, :3], J
+        s = self._kin.evaluate(q, with_decoupled=False)
+        return s.p, s.R, s.J
+
     def __call__(self, q, target_pose, twist=None):
-        """``(v_des (6,), J (6, 6))`` at ``q`` for the target pose (4, 4)."""
-        s = self.kin.evaluate(np.asarray(q, dtype=float), with_decoupled=False)
+        """``(v_des (6,), J (6, n))`` at ``q`` for the target pose (4, 4)."""
+        p, R, J = self.pose_and_jacobian(q)
         T = np.asarray(target_pose, dtype=float)
-        e = np.concatenate([T[:3, 3] - s.p, rotation_error(T[:3, :3], s.R)]) * self.kp
+        e = np.concatenate([T[:3, 3] - p, rotation_error(T[:3, :3], R)]) * self.kp
         for sl, cap in ((slice(0, 3), self.v_max), (slice(3, 6), self.w_max)):
             n = math.sqrt(float(e[sl] @ e[sl]))
             if n > cap:
                 e[sl] *= cap / n
         if twist is not None:
             e += np.asarray(twist, dtype=float)
-        return e, s.J
+        return e, J
 
 
 def scale_to_speed_limits(qd: np.ndarray, qd_max: np.ndarray) -> np.ndarray:

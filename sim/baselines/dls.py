@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from models.arm import ArmParams
 from models.robots import RobotParams
 
 from .common import TwistLaw, scale_to_speed_limits
@@ -22,7 +23,7 @@ class DlsBaseline:
 
     def __init__(
         self,
-        robot: RobotParams,
+        robot: RobotParams | ArmParams,
         dt: float = 0.002,
         eps: float = 0.05,
         lambda_max: float = 0.05,

@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 from qpsolvers.warnings import SparseConversionWarning
 
+from models.arm import ArmParams
 from models.mjcf import robot_mjcf
 from models.robots import RobotParams
 
@@ -21,17 +22,20 @@ class MinkBaseline:
     The frame task's gain is ``kp dt`` so that its error feedback equals our controller's
     proportional gain ``kp`` (1/s); the velocity limit is the robot's ``qd_max``.
     It tracks the MJCF's ``tcp`` site (``tcp_offset``: 4x4 flange -> TCP). ``twist``
-    feed-forward is not supported by mink's FrameTask and is ignored.
+    feed-forward is not supported by mink's FrameTask and is ignored. A redundant arm
+    (more than 6 joints) also gets mink's ``PostureTask`` (cost ``posture_cost``) toward
+    the configuration of the first step after :meth:`reset`, as mink's own examples do.
     """
 
     def __init__(
         self,
-        robot: RobotParams,
+        robot: RobotParams | ArmParams,
         dt: float = 0.002,
         solver: str = "daqp",
         kp: float = 10.0,
         damping: float = 1e-5,
         tcp_offset=None,
+        posture_cost: float = 1e-2,
     ):
         self.robot, self.dt, self.solver, self.damping = robot, dt, solver, damping
         self.name = "mink" if solver == "daqp" else f"mink-{solver}"
@@ -43,14 +47,21 @@ class MinkBaseline:
         names = [self.model.joint(i).name for i in range(self.model.njnt)]
         speeds = {n: v for n, v in zip(names, robot.qd_max)}
         self.limits = [mink.ConfigurationLimit(self.model), mink.VelocityLimit(self.model, speeds)]
+        self.posture = mink.PostureTask(self.model, cost=posture_cost) if robot.dof > 6 else None
+        self.tasks = [self.task] if self.posture is None else [self.task, self.posture]
         self.failures = 0
+        self._posture_set = False
 
     def reset(self, qd0=None) -> None:
         self.failures = 0
+        self._posture_set = False
 
     def step(self, q, target_pose, twist=None) -> np.ndarray:
-        """Joint velocity (6,) rad/s; zero when mink finds no solution (counted)."""
+        """Joint velocity (n,) rad/s; zero when mink finds no solution (counted)."""
         self.configuration.update(np.asarray(q, dtype=float))
+        if self.posture is not None and not self._posture_set:
+            self.posture.set_target_from_configuration(self.configuration)
+            self._posture_set = True
         self.task.set_target(mink.SE3.from_matrix(np.asarray(target_pose, dtype=float)))
         try:
             with warnings.catch_warnings():  # qpsolvers' and osqp's notes on every OSQP call
@@ -58,7 +69,7 @@ class MinkBaseline:
                 warnings.simplefilter("ignore", PendingDeprecationWarning)
                 return mink.solve_ik(
                     self.configuration,
-                    [self.task],
+                    self.tasks,
                     self.dt,
                     self.solver,
                     damping=self.damping,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from models.arm import ArmParams
 from models.robots import RobotParams
 
 from .common import TwistLaw, scale_to_speed_limits
@@ -26,7 +27,7 @@ class ServoBaseline:
 
     def __init__(
         self,
-        robot: RobotParams,
+        robot: RobotParams | ArmParams,
         dt: float = 0.002,
         lower: float = 17.0,
         hard: float = 30.0,
@@ -42,13 +43,13 @@ class ServoBaseline:
         self.halted = False
 
     def _condition(self, q) -> float:
-        s = np.linalg.svd(self.law.kin.evaluate(q, with_decoupled=False).J, compute_uv=False)
+        s = np.linalg.svd(self.law.pose_and_jacobian(q)[2], compute_uv=False)
         return float(s[0] / max(s[-1], 1e-300))
 
     def step(self, q, target_pose, twist=None) -> np.ndarray:
         q = np.asarray(q, dtype=float)
         v, J = self.law(q, target_pose, twist)
-        U, s, Vt = np.linalg.svd(J)
+        U, s, Vt = np.linalg.svd(J, full_matrices=False)
         J_pinv = (Vt.T / s) @ U.T
         k = s[0] / max(s[-1], 1e-300)
         toward = U[:, -1]

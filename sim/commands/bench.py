@@ -8,11 +8,10 @@ import time
 
 import numpy as np
 
-from models.robots import ROBOTS
 from sim.latency import format_rows, run_latency_benchmark
 from sim.scenarios.pick_place import run_pick_place
 
-from .common import add_robot, write_json
+from .common import add_robot, robot_named, write_json
 
 __all__ = ["HELP", "add_arguments", "run", "full_loop"]
 
@@ -62,7 +61,7 @@ def full_loop(robot, seed: int = 0, objects: int = 1) -> dict:
 def run(args: argparse.Namespace) -> int:
     if args.steps < 100:
         raise ValueError(f"--steps must be at least 100, got {args.steps}")
-    robot = ROBOTS[args.robot]
+    robot = robot_named(args.robot)
     rows = run_latency_benchmark(robot, steps=args.steps, include_mink=not args.no_mink)
     loop = None if args.no_loop else full_loop(robot)
     if args.json:

@@ -7,16 +7,25 @@ import json
 import math
 from pathlib import Path
 
-from models.robots import ROBOTS, UR10E
+from models.arm import ARMS, ArmParams
+from models.robots import ROBOTS, UR10E, RobotParams
 from sim.cli import CliError
 
-__all__ = ["add_robot", "add_output", "output_dir", "write_json", "fmt"]
+__all__ = ["add_robot", "robot_named", "add_output", "output_dir", "write_json", "fmt"]
 
 
 def add_robot(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--robot", choices=sorted(ROBOTS), default=UR10E.name, help="built-in robot model"
+        "--robot",
+        choices=sorted(ROBOTS) + sorted(ARMS),
+        default=UR10E.name,
+        help="built-in robot model (the UR e-Series, or the 7-DoF panda)",
     )
+
+
+def robot_named(name: str) -> RobotParams | ArmParams:
+    """The built-in robot ``name`` of ``--robot``: a UR's RobotParams, the Panda's ArmParams."""
+    return ARMS[name] if name in ARMS else ROBOTS[name]
 
 
 def add_output(parser: argparse.ArgumentParser, default: str) -> None:

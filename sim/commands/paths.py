@@ -6,22 +6,27 @@ import argparse
 
 from tqdm import tqdm
 
-from models.robots import ROBOTS
+from models.arm import ArmParams
+from sim.cli import CliError
 from sim.controllers import CONTROLLERS, resolve_names
-from sim.scenarios.paths import PATH_NAMES, build_path, run_path
+from sim.scenarios.paths import PATH_NAMES, build_path, path_names, run_path
 
-from .common import add_output, add_robot, fmt, output_dir, write_json
+from .common import add_output, add_robot, fmt, output_dir, robot_named, write_json
 
 __all__ = ["HELP", "add_arguments", "run", "format_table"]
 
 HELP = "Run TCP paths through each singular band with ours and the baselines."
 _DEFAULT_CONTROLLERS = ("spherify-tcp", "spherify-decoupled", "mink", "dls", "servo")
+_ARM_DEFAULT_CONTROLLERS = ("spherify-tcp", "mink", "dls", "servo")  # 7 DoF: no decoupled task
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot(parser)
     parser.add_argument(
-        "--path", action="append", choices=PATH_NAMES, help="path to run (repeatable; default all)"
+        "--path",
+        action="append",
+        choices=PATH_NAMES,
+        help="path to run (repeatable; default all of the robot's; q2_model is UR-only)",
     )
     parser.add_argument(
         "--controller",
@@ -33,10 +38,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    robot = ROBOTS[args.robot]
+    robot = robot_named(args.robot)
+    arm = isinstance(robot, ArmParams)
+    names = args.path or list(path_names(robot))
+    unknown = sorted(set(names) - set(path_names(robot)))
+    if unknown:
+        raise CliError(f"--path {unknown[0]}: not a path of {robot.name}")
+    controllers = resolve_names(
+        args.controller or (_ARM_DEFAULT_CONTROLLERS if arm else _DEFAULT_CONTROLLERS)
+    )
+    if arm and "spherify-decoupled" in controllers:
+        raise CliError(f"--controller spherify-decoupled: not available for {robot.name}")
     out = output_dir(args.out)
-    names = args.path or list(PATH_NAMES)
-    controllers = resolve_names(args.controller or _DEFAULT_CONTROLLERS)
     rows = []
     jobs = [(p, c) for p in names for c in controllers]
     paths = {p: build_path(p, robot) for p in names}

@@ -15,6 +15,19 @@ flange), as a :class:`~sim.scenarios.reference.WaypointPath` and a start configu
 * ``q2_model``: the TCP path of a joint motion that moves the decoupling point B across the
   base axis (the paper's ``q2 = f(q3)`` set) while ``|S| > 0.06 m``: a model-only singularity;
 * ``combined``: the wrist line, then across the base axis, then out beyond full stretch.
+
+For a 7-DoF arm (``models.PANDA``, an :class:`~models.arm.ArmParams`) the paths run into
+its decoupled sets (``models.panda_singularities``); the arm's redundancy lets a controller
+keep the TCP on some of them while it stays out of the bands:
+
+* ``wrist``: the TCP path of a joint motion that sweeps q5 from -0.3 to 0.3 rad while q6
+  comes to 1 deg from pi half way (axes 5 and 7 parallel at q6 = pi; q6 = 0 lies at the
+  joint limit): exact tracking in that posture enters the wrist band;
+* ``elbow``: a straight radial line from the shoulder point outward, 0.5 m, beyond full
+  stretch (q4 = q4s);
+* ``shoulder``: the TCP path of a joint motion that turns q2 through 0 at q3 = pi/2, where
+  axes 1 and 3 align and ``Sigma = 2 rx^2 cos^2 q3`` vanishes;
+* ``combined``: the wrist path, then the shoulder path, then out beyond full stretch.
 """
 
 from __future__ import annotations
@@ -28,6 +41,8 @@ from scipy.optimize import brentq
 
 import models
 from models import ik
+from models.arm import ArmParams
+from models.chain import ChainModel
 from models.robots import RobotParams
 
 from ..controllers import make_controller
@@ -36,9 +51,11 @@ from ..plant import Plant
 from ..scene import empty_cell
 from .reference import WaypointPath, axis_angle_matrix, tool_down
 
-__all__ = ["PATH_NAMES", "SingularPath", "build_path", "run_path"]
+__all__ = ["PATH_NAMES", "ARM_PATH_NAMES", "SingularPath", "build_path", "path_names", "run_path"]
 
 PATH_NAMES = ("wrist", "elbow", "shoulder", "q2_model", "combined")
+#: The paths of a 7-DoF arm (the q2 = f(q3) set is the UR's).
+ARM_PATH_NAMES = ("wrist", "elbow", "shoulder", "combined")
 _SETTLE_S = 0.5  # s of holding the last pose after the reference ends
 _DONE_M = 0.01  # TCP error (m) that counts as "arrived"
 _STALL_SPEED = 1e-3  # rad/s: a command below this on every joint is a standstill
@@ -136,10 +153,66 @@ _BUILDERS = {
 }
 
 
-def build_path(name: str, robot: RobotParams = models.UR10E) -> SingularPath:
-    """The path called ``name`` (one of :data:`PATH_NAMES`) for ``robot``."""
-    if name not in _BUILDERS:
-        raise ValueError(f"unknown path {name!r}; choose from {', '.join(PATH_NAMES)}")
+def _joint_sweep(chain: ChainModel, *qs, samples: int = 9, duration: float = 3.0):
+    """TCP poses of the piecewise-straight joint motion through ``qs`` (rad), ``samples``
+    poses per segment; returns (poses, durations, start configuration)."""
+    segments = [np.linspace(a, b, samples)[:-1] for a, b in zip(qs[:-1], qs[1:])]
+    path = np.vstack([*segments, np.asarray(qs[-1])[None]])
+    n = len(path) - 1
+    return list(chain.fk(path)), [duration / n] * n, np.array(qs[0], dtype=float)
+
+
+def _arm_wrist(chain: ChainModel):
+    q = np.array([0.2, -0.3, 0.0, -2.0, 0.0, math.pi - math.radians(1.0), 0.8])
+    side = np.array([0.0, 0.0, 0.0, 0.0, 0.3, 0.0, 0.0])
+    back = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.4 - math.radians(1.0), 0.0])
+    return _joint_sweep(chain, q - side - back, q, q + side - back, samples=5)
+
+
+def _arm_shoulder(chain: ChainModel):
+    q = np.array([0.0, 0.0, math.pi / 2, -1.6, 0.0, 1.6, 0.8])
+    return _joint_sweep(chain, q - [0, 0.4, 0, 0, 0, 0, 0], q + [0, 0.4, 0, 0, 0, 0, 0])
+
+
+def _arm_elbow(chain: ChainModel):
+    q = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
+    a = chain.fk(q)
+    shoulder = chain.frames(q)[1, :3, 3]  # axes 1-3 meet at the origin of frame 1
+    radial = (a[:3, 3] - shoulder) / np.linalg.norm(a[:3, 3] - shoulder)
+    b = a.copy()
+    b[:3, 3] += 0.5 * radial
+    return [a, b], [3.0], q
+
+
+def _arm_combined(chain: ChainModel):
+    wp, wd, q0 = _arm_wrist(chain)
+    sp, sd, _ = _arm_shoulder(chain)
+    ep, ed, _ = _arm_elbow(chain)
+    return [*wp, *sp, *ep], [*wd, 2.0, *sd, 2.0, *ed], q0
+
+
+_ARM_BUILDERS = {
+    "wrist": (_arm_wrist, "joint motion sweeping q5 with q6 1 deg from pi half way"),
+    "elbow": (_arm_elbow, "radial line from the shoulder, 0.5 m, beyond full stretch"),
+    "shoulder": (_arm_shoulder, "joint motion turning q2 through 0 at q3 = pi/2"),
+    "combined": (_arm_combined, "wrist path, shoulder path, beyond full stretch"),
+}
+
+
+def path_names(robot: RobotParams | ArmParams) -> tuple[str, ...]:
+    """The names of the paths built for ``robot``."""
+    return ARM_PATH_NAMES if isinstance(robot, ArmParams) else PATH_NAMES
+
+
+def build_path(name: str, robot: RobotParams | ArmParams = models.UR10E) -> SingularPath:
+    """The path called ``name`` (one of :func:`path_names` of ``robot``) for ``robot``."""
+    names = path_names(robot)
+    if name not in names:
+        raise ValueError(f"unknown path {name!r} for {robot.name}; choose from {', '.join(names)}")
+    if isinstance(robot, ArmParams):
+        builder, description = _ARM_BUILDERS[name]
+        poses, durations, q0 = builder(ChainModel(robot))
+        return SingularPath(name, WaypointPath(poses, durations), q0, description)
     builder, description = _BUILDERS[name]
     poses, durations, q_ref = builder(robot)
     reference = WaypointPath(poses, durations)
@@ -150,7 +223,7 @@ def build_path(name: str, robot: RobotParams = models.UR10E) -> SingularPath:
 def run_path(
     path: SingularPath,
     controller_name: str,
-    robot: RobotParams = models.UR10E,
+    robot: RobotParams | ArmParams = models.UR10E,
     plant: Plant | None = None,
 ) -> dict:
     """Run ``path`` with ``controller_name`` on the MuJoCo plant; one row of metrics."""
@@ -159,7 +232,7 @@ def run_path(
     ctl = make_controller(controller_name, robot, plant.dt)
     plant.reset(path.q0)
     rec = RunRecorder(robot, plant.dt)
-    rec.start(np.zeros(6))
+    rec.start(np.zeros(robot.dof))
     steps = int(round((path.reference.duration + _SETTLE_S) / plant.dt))
     clock = time.perf_counter_ns
     stall, halted, done_at = 0, False, math.nan
