@@ -74,11 +74,12 @@ def format_table(rows: list[dict]) -> str:
     )
     lines = [
         "band: control steps inside a band; viol: steps with a limit exceeded; elbow, wrist:"
-        " min angle to a",
-        "multiple of pi (deg); |S|: min shoulder distance (m); sigma: min sigma of MuJoCo's TCP"
-        " Jacobian; peak:",
-        "max |qd|/qd_max; rms, final: TCP error (m); halt: stood still off the path; done: time"
-        " within 1 cm (s)",
+        " min angle to the set",
+        "(deg; UR: q3, q5 to a multiple of pi; panda: q4 to q4s, q6 to a multiple of pi); |S|:"
+        " min shoulder distance",
+        "(m; panda: sqrt(Sigma)); sigma: min sigma of MuJoCo's TCP Jacobian; peak: max"
+        " |qd|/qd_max; rms, final: TCP",
+        "error (m); halt: stood still off the path; done: time within 1 cm (s)",
         "",
         head,
         "-" * len(head),
