@@ -50,7 +50,6 @@ class ArmBarrierSet:
         self.arm, self.dt, self.n = arm, dt, arm.dof
         self.gain = config.gain
         self.brake_fraction = config.brake_fraction
-        self._a_max = np.array(arm.qdd_max)
         self._offset = {"elbow": stretched, "wrist": 0.0}
         self._shoulder = panda_singularities.ShoulderFactor(arm)
         on = {"elbow": config.elbow, "wrist": config.wrist, "shoulder": config.shoulder}
@@ -62,31 +61,33 @@ class ArmBarrierSet:
         self.names = tuple(n for n in ARM_BARRIER_NAMES if on[n])
         self.thresholds = {n: thresholds[n] for n in self.names}
         self.m = len(ARM_BARRIER_NAMES)  # fixed row count: QP workspaces keep their sizes
-        self._v_max = np.array(arm.qd_max)
+        self._v_max, self._a_max = arm.qd_max, arm.qdd_max
         self.reset()
 
     def reset(self) -> None:
         """Forget the sides held so far."""
         self.sides: dict[str, float] = {}
 
-    def margins(self, q: np.ndarray) -> tuple[dict[str, float], dict[str, np.ndarray]]:
-        """Distances ``m`` (rad or m) and their gradients ((n,) per rad) at ``q`` (rad)."""
+    def margins(self, q) -> tuple[dict[str, float], dict[str, list]]:
+        """Distances ``m`` (rad or m) and their gradients (n floats, per rad) at ``q`` (n
+        joint angles, rad: floats or an array)."""
+        q = q.tolist() if isinstance(q, np.ndarray) else q
         values, grads = {}, {}
         for name, joint in _ANGULAR.items():
             x = q[joint] - self._offset[name]
             values[name] = math.asin(max(-1.0, min(1.0, math.sin(x))))
-            g = np.zeros(self.n)
+            g = [0.0] * self.n
             g[joint] = 1.0 if math.cos(x) >= 0.0 else -1.0
             grads[name] = g
-        value, grad = self._shoulder(q.tolist())
-        values["shoulder"], grads["shoulder"] = value, np.array(grad)
+        values["shoulder"], grads["shoulder"] = self._shoulder(q)
         return values, grads
 
-    def _shoulder_curvature(self, q: np.ndarray, qd: np.ndarray, g: np.ndarray) -> float:
+    def _shoulder_curvature(self, q: list, qd: list, g: list) -> float:
         """``qd^T Hess(m) qd`` (m/s^2) of the shoulder distance, by a difference of its
         closed-form gradient along ``qd``."""
-        ahead = np.array(self._shoulder((q + _CURVATURE_STEP * qd).tolist())[1])
-        return float((ahead - g) @ qd) / _CURVATURE_STEP
+        h = _CURVATURE_STEP
+        ahead = self._shoulder([x + h * v for x, v in zip(q, qd)])[1]
+        return sum((a - b) * v for a, b, v in zip(ahead, g, qd)) / h
 
     def rows(self, q: np.ndarray, qd_prev: np.ndarray, task_velocity):
         """Barrier rows for this step: ``(G, h, inside, values)``.
@@ -99,11 +100,12 @@ class ArmBarrierSet:
         """
         G = np.zeros((self.m, self.n))
         h = np.full(self.m, np.inf)
+        q, qd_prev = q.tolist(), qd_prev.tolist()
         values, grads = self.margins(q)
         inside = []
         for k, name in enumerate(self.names):
             m, g, m_min = values[name], grads[name], self.thresholds[name]
-            gn = float(np.linalg.norm(g))
+            gn = math.sqrt(sum(x * x for x in g))
             if gn < 1e-9:
                 continue  # the distance is at an extremum: nothing to guard this step
             if abs(m) >= m_min:
@@ -112,13 +114,14 @@ class ArmBarrierSet:
                 inside.append(name)
                 side = self.sides.get(name)
                 if side is None:
-                    ahead = m + _LOOKAHEAD * float(g @ task_velocity())
+                    ahead = m + _LOOKAHEAD * float(np.dot(g, task_velocity()))
                     side = self.sides[name] = 1.0 if (ahead if ahead != 0.0 else m) >= 0 else -1.0
             d = (side * m - m_min) / gn  # joint-space distance to the threshold (rad)
-            a_g = float(np.abs(g) @ self._a_max) / gn  # the box's deceleration along g
+            # The box's deceleration along g (rad/s^2) and the fastest approach along g.
+            a_g = sum(abs(x) * a for x, a in zip(g, self._a_max)) / gn
             if d >= 0.0:
                 a = self.brake_fraction * a_g * gn  # braking deceleration of m (rad/s^2, m/s^2)
-                reach = float(np.abs(g) @ self._v_max)  # the fastest approach along g
+                reach = sum(abs(x) * v for x, v in zip(g, self._v_max))
                 floor = 0.1 * a if name == "shoulder" else a  # the least a after curvature
                 if gn * min(self.gain * d, math.sqrt(2.0 * floor * d / gn)) >= reach:
                     continue  # no command within the speed limits can reach the bound
@@ -132,8 +135,8 @@ class ArmBarrierSet:
             else:
                 allowed = -gn * min(_ESCAPE, -self.gain * d)
             # Relaxed to what the acceleration bound allows from the previous command.
-            row = -side * g
-            braked = float(row @ qd_prev) - gn * 0.95 * a_g * self.dt
+            row = [-side * x for x in g]
+            braked = sum(r * v for r, v in zip(row, qd_prev)) - gn * 0.95 * a_g * self.dt
             G[k] = row
             h[k] = max(braked, allowed)
         return G, h, inside, values

@@ -91,6 +91,8 @@ class ArmController:
         self._half_a_dt = 0.5 * np.array(arm.qdd_max) * self.dt
         rho2 = config.rot_weight_m**2
         self._w = np.array([1.0, 1.0, 1.0, rho2, rho2, rho2])
+        self._reg = config.damping * np.eye(self.n)
+        self._eye_n, self._mu_eye6 = np.eye(self.n), _MU * np.eye(6)
         self._q_min = np.array(arm.q_min) - _Q_TOL
         self._q_max = np.array(arm.q_max) + _Q_TOL
         self._posture_fixed = None if posture is None else self._check_q(posture, "posture")
@@ -214,10 +216,10 @@ class ArmController:
         """``H`` (n, n) and ``f`` (n,) of the TCP task, the null-space posture task and the
         damping."""
         WJ = self._w[:, None] * J
-        H = J.T @ WJ + self.config.damping * np.eye(self.n)
+        H = J.T @ WJ + self._reg
         f = -(WJ.T @ v_des)
         if self.posture_weight > 0.0:
-            N = np.eye(self.n) - J.T @ np.linalg.solve(J @ J.T + _MU * np.eye(6), J)
+            N = self._eye_n - J.T @ np.linalg.solve(J @ J.T + self._mu_eye6, J)
             u = N @ self._posture_velocity(q, N)
             H += self.posture_weight * N
             f -= self.posture_weight * u

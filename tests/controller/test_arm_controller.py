@@ -157,7 +157,7 @@ def test_barrier_rows_are_the_gradients_of_the_closed_forms():
     for k, name in enumerate(ctl.barriers.names):
         side = 1.0 if values[name] > 0 else -1.0
         if np.isfinite(hvec[k]):
-            np.testing.assert_allclose(G[k], -side * grads[name])
+            np.testing.assert_allclose(G[k], -side * np.array(grads[name]))
     assert inside == []
 
 
