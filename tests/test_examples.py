@@ -16,7 +16,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
         ("mink_pipeline.py", [], "with SingularityLimit 4.0"),
         ("latency_benchmark.py", ["--steps", "200"], "mink solve_ik (daqp)"),
         ("pick_place_scripted.py", ["--no-render"], ""),
-        ("panda_redundancy.py", ["--seconds", "1.5"], "wrist 4.0 deg (barriers at 4.0)"),
+        ("panda_redundancy.py", ["--seconds", "3"], "wrist 4.0 deg (barriers at 4.0)"),
     ],
 )
 def test_example_runs(script, argv, expect, capsys, monkeypatch):
