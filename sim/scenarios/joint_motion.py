@@ -7,6 +7,8 @@ import numpy as np
 import ruckig
 
 from controller.ur_kinematics import UrKinematics
+from models.arm import ArmParams
+from models.chain import ChainModel
 from models.robots import RobotParams
 
 __all__ = ["JointMove"]
@@ -14,35 +16,55 @@ __all__ = ["JointMove"]
 
 class JointMove:
     """Rest-to-rest, time-synchronised joint move from ``q_start`` to ``q_goal`` (rad) at
-    ``speed_fraction`` of the robot's speed and acceleration limits."""
+    ``speed_fraction`` of the robot's speed and acceleration limits (any number of joints:
+    a UR's closed-form kinematics or an :class:`ArmParams` chain)."""
 
     def __init__(
         self,
-        robot: RobotParams,
+        robot: RobotParams | ArmParams,
         q_start,
         q_goal,
         tcp_offset=None,
         speed_fraction: float = 0.5,
         jerk: float = 20.0,
     ):
-        self.kin = UrKinematics(robot, tcp_offset)
-        inp = ruckig.InputParameter(6)
+        n = robot.dof
+        if isinstance(robot, ArmParams):
+            chain = ChainModel(robot)
+            tcp = np.eye(4) if tcp_offset is None else np.asarray(tcp_offset, dtype=float)
+            self._pose_jacobian = lambda q: chain.fk_and_jacobian(q, tcp)
+        else:
+            kin = UrKinematics(robot, tcp_offset)
+            self._pose_jacobian = self._ur_pose_jacobian(kin)
+        inp = ruckig.InputParameter(n)
         inp.current_position = [float(v) for v in q_start]
         inp.target_position = [float(v) for v in q_goal]
         inp.max_velocity = [speed_fraction * v for v in robot.qd_max]
         inp.max_acceleration = [speed_fraction * a for a in robot.qdd_max]
-        inp.max_jerk = [jerk] * 6
-        self._trajectory = ruckig.Trajectory(6)
-        result = ruckig.Ruckig(6).calculate(inp, self._trajectory)
+        inp.max_jerk = [jerk] * n
+        self._trajectory = ruckig.Trajectory(n)
+        result = ruckig.Ruckig(n).calculate(inp, self._trajectory)
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
             raise ValueError(f"ruckig could not plan the joint move: {result}")
         self.duration = float(self._trajectory.duration)
 
+    @staticmethod
+    def _ur_pose_jacobian(kin: UrKinematics):
+        def pose_jacobian(q):
+            s = kin.evaluate(q, with_decoupled=False)
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = s.R, s.p
+            return T, s.J
+
+        return pose_jacobian
+
+    def joints(self, t: float) -> np.ndarray:
+        """Joint positions (n,) rad of the move at ``t`` (s) from its start."""
+        return np.array(self._trajectory.at_time(min(max(t, 0.0), self.duration))[0])
+
     def sample(self, t: float):
         """``(pose (4, 4), twist (6,))`` of the TCP at ``t`` (s) from the move's start."""
         pos, vel, _ = self._trajectory.at_time(min(max(t, 0.0), self.duration))
-        s = self.kin.evaluate(np.array(pos), with_decoupled=False)
-        T = np.eye(4)
-        T[:3, :3], T[:3, 3] = s.R, s.p
-        twist = s.J @ np.array(vel) if t < self.duration else np.zeros(6)
+        T, J = self._pose_jacobian(np.array(pos))
+        twist = J @ np.array(vel) if t < self.duration else np.zeros(6)
         return T, twist
