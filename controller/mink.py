@@ -6,6 +6,9 @@ A mink user adds singularity avoidance with one more limit::
     limits = [mink.ConfigurationLimit(model), SingularityLimit(model, models.UR10E)]
     v = mink.solve_ik(configuration, tasks, dt, "daqp", limits=limits)
 
+``SingularityLimit(model, models.PANDA)`` guards the 7-DoF Panda's decoupled sets the same
+way (the rows of :class:`controller.ArmBarrierSet`; joints ``joint1`` .. ``joint7``).
+
 Each limit returns ``mink.Constraint(G, h)`` on the displacement ``dq = v dt`` (mink's
 convention), built from the same rows as :class:`controller.BarrierSet` (braking curve plus
 discrete-time barrier, see :mod:`controller.barriers`). mink has no previous command, so
@@ -20,9 +23,12 @@ from dataclasses import replace
 import mink
 import numpy as np
 
+from models.arm import ArmParams
 from models.mjcf import JOINT_NAMES
+from models.mjcf import joint_names as models_joint_names
 from models.robots import RobotParams
 
+from .arm_barriers import ArmBarrierSet
 from .barriers import BarrierSet
 from .config import BarrierConfig
 
@@ -42,20 +48,24 @@ UR_JOINT_NAMES = JOINT_NAMES
 class SingularityLimit(mink.Limit):
     """Every enabled barrier of ``barriers`` (default: elbow, wrist, structural shoulder).
 
-    ``model``: the ``mujoco.MjModel`` mink works on; ``robot``: its parameters;
-    ``joint_names``: the six arm joints in DH order (default :data:`UR_JOINT_NAMES`), so
-    the limit works in scenes with other joints (free objects, grippers) too.
+    ``model``: the ``mujoco.MjModel`` mink works on; ``robot``: its parameters (a UR's
+    ``RobotParams`` or the Panda's ``ArmParams``); ``joint_names``: the arm joints in DH
+    order (default: those of ``models.mjcf``, :data:`UR_JOINT_NAMES` for a UR), so the
+    limit works in scenes with other joints (free objects, grippers) too.
     """
 
     def __init__(
         self,
         model,
-        robot: RobotParams,
+        robot: RobotParams | ArmParams,
         barriers: BarrierConfig | None = None,
-        joint_names=UR_JOINT_NAMES,
+        joint_names=None,
     ):
-        if not isinstance(robot, RobotParams):
-            raise ValueError(f"robot must be a models.RobotParams, got {type(robot).__name__}")
+        if not isinstance(robot, (RobotParams, ArmParams)):
+            raise ValueError(
+                f"robot must be a models.RobotParams or ArmParams, got {type(robot).__name__}"
+            )
+        joint_names = models_joint_names(robot) if joint_names is None else joint_names
         barriers = BarrierConfig() if barriers is None else barriers
         if not isinstance(barriers, BarrierConfig):
             raise ValueError(f"barriers must be a BarrierConfig, got {type(barriers).__name__}")
@@ -75,8 +85,12 @@ class SingularityLimit(mink.Limit):
         self._G = np.zeros((self._barriers.m, robot.dof))
         self._h = np.zeros(self._barriers.m)
 
-    def _make_barriers(self, config: BarrierConfig) -> BarrierSet:
+    def _make_barriers(self, config: BarrierConfig) -> BarrierSet | ArmBarrierSet:
         q2_on = bool(config.q2_model) if config.q2_model is not None else False
+        if isinstance(self.robot, ArmParams):
+            if q2_on:
+                raise ValueError("barriers.q2_model is a UR set: leave it None or False")
+            return ArmBarrierSet(self.robot, config, 1.0)
         return BarrierSet(self.robot, config, 1.0, q2_on)
 
     @property
@@ -88,11 +102,12 @@ class SingularityLimit(mink.Limit):
         q = np.asarray(configuration.q)[self._qpos]
         b = self._barriers
         b.dt = dt
-        values, grads = b.margins(q)
-        zero = [0.0] * self.robot.dof
-        b.rows_at(
-            q.tolist(), values, grads, zero, lambda: np.zeros(self.robot.dof), self._G, self._h
-        )
+        zero = np.zeros(self.robot.dof)
+        if isinstance(b, ArmBarrierSet):
+            self._G, self._h, _, _ = b.rows(q, zero, lambda: zero)
+        else:
+            values, grads = b.margins(q)
+            b.rows_at(q.tolist(), values, grads, zero.tolist(), lambda: zero, self._G, self._h)
         on = self._h < 1e19
         if not on.any():
             return mink.Constraint()
@@ -105,26 +120,29 @@ class SingularityLimit(mink.Limit):
 class _OneBarrier(SingularityLimit):
     _name = ""
 
-    def _make_barriers(self, config: BarrierConfig) -> BarrierSet:
+    def _make_barriers(self, config: BarrierConfig) -> BarrierSet | ArmBarrierSet:
         flags = {n: n == self._name for n in ("elbow", "wrist", "shoulder")}
         only = replace(config, **flags, q2_model=self._name == "q2_model")
-        return BarrierSet(self.robot, only, 1.0, self._name == "q2_model")
+        return super()._make_barriers(only)
 
 
 class ElbowLimit(_OneBarrier):
-    """Keeps q3 at least ``elbow_deg`` from a multiple of pi (stretched or folded arm)."""
+    """Keeps q3 at least ``elbow_deg`` from a multiple of pi (stretched or folded arm);
+    on the Panda, q4 from its stretched angle q4s."""
 
     _name = "elbow"
 
 
 class WristLimit(_OneBarrier):
-    """Keeps q5 at least ``wrist_deg`` from a multiple of pi (axes 4 and 6 parallel)."""
+    """Keeps q5 at least ``wrist_deg`` from a multiple of pi (axes 4 and 6 parallel); on
+    the Panda, q6 (axes 5 and 7 parallel)."""
 
     _name = "wrist"
 
 
 class ShoulderLimit(_OneBarrier):
-    """Keeps |a2 c2 + a3 c23 + d5 s234| >= ``shoulder_m`` (structural shoulder)."""
+    """Keeps |a2 c2 + a3 c23 + d5 s234| >= ``shoulder_m`` (structural shoulder); on the
+    Panda, sqrt(Sigma) >= ``shoulder_m``."""
 
     _name = "shoulder"
 

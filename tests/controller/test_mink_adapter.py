@@ -84,3 +84,34 @@ def test_bad_arguments(model):
         SingularityLimit(model, R, joint_names=("a", "b", "c", "d", "e", "f"))
     with pytest.raises(ValueError, match="robot"):
         SingularityLimit(model, "ur10e")
+
+
+def test_the_same_line_guards_the_panda():
+    """On the Panda's MJCF, mink toward the TCP pose of a q6 = pi configuration: alone it
+    reaches the wrist set, with SingularityLimit(model, PANDA) it stays 4 deg away (the
+    closed-form distance of models.panda_singularities)."""
+    arm = models.PANDA
+    model = mujoco.MjModel.from_xml_string(robot_mjcf(arm))
+    q0 = np.array([0.0, -0.5, 0.8, -1.8, 0.9, math.pi - 0.4, 0.3])
+    q_sing = q0.copy()
+    q_sing[5] = math.pi
+    target = models.ChainModel(arm).fk(q_sing)
+
+    def closest(limits):
+        cfg = mink.Configuration(model)
+        cfg.update(q0.copy())
+        task = mink.FrameTask("flange", "site", position_cost=1.0, orientation_cost=1.0)
+        task.set_target(mink.SE3.from_matrix(target))
+        out = math.inf
+        for _ in range(1500):
+            v = mink.solve_ik(cfg, [task], 0.002, "daqp", damping=1e-6, limits=limits)
+            cfg.integrate_inplace(v, 0.002)
+            wrist = models.panda_singularities.margins(cfg.q[:7])["wrist"]
+            out = min(out, math.degrees(abs(math.asin(float(wrist)))))
+        return out
+
+    base = [mink.ConfigurationLimit(model)]
+    assert closest(base) < 1.0
+    assert closest(base + [SingularityLimit(model, arm)]) >= 4.0 - 1e-3
+    with pytest.raises(ValueError, match="UR set"):
+        Q2ModelLimit(model, arm)
