@@ -9,12 +9,22 @@ include the transfers that Jacobian controllers fail on:
 
 * ``opposite``: box and target on opposite sides of the base, the straight transfer line
   passing 0.05-0.3 m (UR10e; scaled by reach) from the base axis (the structural shoulder
-  singularity);
+  singularity), but no closer than the carried box clears the robot's own shoulder and
+  upper arm (on the UR3e, with this gripper and these boxes, 0.145-0.215 m: it cannot carry
+  them over its shoulder);
 * ``reach``: target at 90-96 % of the horizontal reach at table height (elbow stretched);
 * ``scan``: on the way, the part is shown to a side scanner with the tool nearly
   horizontal, 6-10 deg from the wrist-singular orientation (joint-6 axis along the joint-4
-  axis), where Jacobian controllers turn q4 and q6 fast;
+  axis), where Jacobian controllers turn q4 and q6 fast (on an arm too small to hold the
+  tool down at that point, the UR3e, with the elbow folded a little further);
 * ``plain``: anywhere else on the table.
+
+Every task is feasible for the robot at hand (:func:`_feasible`): footprints clear of the
+pedestal, and the carried box clear of the robot's own links (1.5 cm, in the plant's MuJoCo
+geometry) all along the straight moves that carry it. The table, pedestal, gripper and boxes
+have fixed sizes; positions scale with the reach, and so do the Cartesian speeds,
+accelerations and jerks for an arm smaller than the UR10e (:func:`_motion_limits`), so that
+its joints move as the UR10e's do. On the UR10e these rules change nothing.
 
 Success of a box: after release and 0.4 s of settling, its centre within 1 cm (horizontal)
 of the target's, its yaw within 5 deg (modulo its footprint's symmetry), resting on the table.
@@ -22,20 +32,23 @@ of the target's, its yaw within 5 deg (modulo its footprint's symmetry), resting
 
 from __future__ import annotations
 
+import functools
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
+import mujoco
 import numpy as np
 from scipy.optimize import brentq
 
 from models import DHModel, ik
+from models.mjcf import link_names
 from models.robots import UR10E, RobotParams
 
 from ..controllers import make_controller, resolve_names
 from ..metrics import RunRecorder
 from ..plant import Plant
-from ..scene import Box, Cell, Target, VacuumGripper
+from ..scene import TOOL_BODY, Box, Cell, Target, VacuumGripper
 from .cartesian_motion import CartesianLimits, CartesianMove
 from .joint_motion import JointMove
 from .reference import axis_angle_matrix, tool_down
@@ -57,6 +70,18 @@ _SUCCESS_M, _SUCCESS_DEG = 0.01, 5.0
 #: the reach, where the joint accelerations a Cartesian motion needs grow without bound).
 _SLOW = CartesianLimits(v=0.25, a=0.8, j=8.0, w=0.8, alpha=2.0, jerk_rot=15.0)
 _TOOL = VacuumGripper().tcp_pose()  # flange -> TCP of the cell's default gripper
+#: Least distance (m) between a carried box and the robot's own links, and between a box's
+#: or target's footprint and the pedestal, that the generator accepts.
+_CLEARANCE = 0.015
+#: A straight transfer that passes within ``_S_NEAR`` (m, |S|) of the shoulder singularity,
+#: or through the cylinder |p5_xy| < d4 it bounds (out of reach), is not followed exactly by a
+#: controller that keeps out of the shoulder band (|S| < 0.02 m): it goes round at about
+#: ``_S_DETOUR`` (m), the TCP up to ``_DETOUR_DIP`` (m) below the reference (measured with
+#: spherify-tcp on ``opposite`` transfers: under 1 mm on the UR5e, UR10e and UR16e, up to
+#: 29 mm on the UR3e).
+_S_NEAR, _S_DETOUR, _DETOUR_DIP = 0.06, 0.03, 0.03
+_SCAN_ELBOW_DEG = 15.0  # least elbow angle from stretched with the tool down at the scanner
+_GRID = 0.005  # m: step of the clearance look-up (radius and height, rounded inwards/down)
 _Q_HOME = np.array([math.pi, -1.9, 1.9, -1.57, -1.57, 0.0])  # arm over +x, elbow up
 
 
@@ -142,6 +167,11 @@ def generate_tasks(
         return (r * math.cos(a), r * math.sin(a))
 
     for i, kind in enumerate(kinds):
+        size = _SIZES[i]
+        # A box that does not clear the robot's shoulder when carried over it (a small arm
+        # with this gripper and box) passes no closer to the base axis than it clears.
+        z_lift = _transfer_height(robot, size[2], z_table)
+        d_clear = _clear_radius(robot, size, z_lift)
         for _ in range(200):
             a_box = rng.uniform(-math.pi, math.pi)
             r_box = rng.uniform(0.45, 0.7) * reach
@@ -149,18 +179,25 @@ def generate_tasks(
                 r_tgt = rng.uniform(0.45, 0.7) * reach
                 # closest approach of the transfer line to the base axis (m), scaled by reach
                 d = rng.uniform(0.05, 0.3) * robot.reach / UR10E.reach
+                d = max(d, d_clear)
+                if d >= _widest_gap(r_box, r_tgt):
+                    continue
                 a_tgt = a_box + math.pi + rng.choice([-1.0, 1.0]) * _gap(r_box, r_tgt, d)
             elif kind == "reach":
                 r_tgt, a_tgt = rng.uniform(0.90, 0.96) * reach, rng.uniform(-math.pi, math.pi)
             else:
                 r_tgt, a_tgt = rng.uniform(0.4, 0.75) * reach, rng.uniform(-math.pi, math.pi)
             box_xy, tgt_xy = polar(r_box, a_box), polar(r_tgt, a_tgt)
-            if free(box_xy) and free(tgt_xy) and np.hypot(*np.subtract(box_xy, tgt_xy)) > 0.2:
+            if (
+                free(box_xy)
+                and free(tgt_xy)
+                and np.hypot(*np.subtract(box_xy, tgt_xy)) > 0.2
+                and _feasible(robot, cell, size, box_xy, tgt_xy, kind)
+            ):
                 break
         else:
             raise ValueError(f"seed {seed}: no free place for object {i} on the table")
         used += [box_xy, tgt_xy]
-        size = _SIZES[i]
         box = Box(f"box_{i}", size, _MASSES[i], box_xy, rng.uniform(-math.pi, math.pi), _COLORS[i])
         target = Target(
             f"target_{i}", tgt_xy, rng.uniform(-math.pi, math.pi), (size[0] + 0.03, size[1] + 0.03)
@@ -168,6 +205,12 @@ def generate_tasks(
         scan = _scan_pose(robot, rng, box_xy, tgt_xy) if kind == "scan" else None
         tasks.append(PickTask(box, target, kind, scan))
     return cell.with_objects(boxes=[t.box for t in tasks], targets=[t.target for t in tasks]), tasks
+
+
+def _widest_gap(r1: float, r2: float) -> float:
+    """Largest distance (m) from the base axis of a segment between points at radii ``r1``,
+    ``r2`` (m) that lie on opposite sides of it (at right angles: :func:`_gap` = pi / 2)."""
+    return r1 * r2 / math.hypot(r1, r2)
 
 
 def _gap(r1: float, r2: float, d: float) -> float:
@@ -183,10 +226,30 @@ def _gap(r1: float, r2: float, d: float) -> float:
 def _scan_pose(robot, rng, box_xy, tgt_xy) -> np.ndarray:
     """The TCP pose of a configuration facing between box and target with q5 6-10 deg from
     zero: the tool's axis 6-10 deg off the joint-4 axis, next to the wrist singularity."""
+    return _scan_tcp(robot, box_xy, tgt_xy, math.radians(rng.uniform(6.0, 10.0)))
+
+
+def _scan_tcp(robot, box_xy, tgt_xy, tilt: float) -> np.ndarray:
+    """The scan pose of :func:`_scan_pose` for q5 = ``-tilt`` (rad).
+
+    The part is turned to the scanner and back at the scan pose's position, so the tool
+    down there must be within reach too (with the elbow ``_SCAN_ELBOW_DEG`` from
+    stretched): on an arm too small for that with this gripper (the UR3e) the elbow is
+    folded further, in steps of 0.05 rad, with q2 + q3 + q4 (the tool's orientation) kept."""
     mid = 0.5 * (np.asarray(box_xy) + np.asarray(tgt_xy))
-    q = np.array([math.atan2(-mid[1], -mid[0]), -1.7, 1.7, -1.57, 0.0, 0.0])
-    q[4] = -math.radians(rng.uniform(6.0, 10.0))
-    return DHModel(robot).fk(q) @ _TOOL
+    dh, min_sin = DHModel(robot), math.sin(math.radians(_SCAN_ELBOW_DEG))
+    for fold in np.arange(0.0, 1.0, 0.05):
+        q = np.array([math.atan2(-mid[1], -mid[0]), -1.7, 1.7 + fold, -1.57 - fold, -tilt, 0.0])
+        T = dh.fk(q) @ _TOOL
+        sols = ik.solve(tool_down(T[:3, 3]) @ np.linalg.inv(_TOOL), robot)
+        if len(sols) and np.abs(np.sin(sols[:, 2])).max() >= min_sin:
+            return T
+    raise ValueError(f"{robot.name}: no scan pose with the tool down within reach")
+
+
+def _scan_position(robot, box_xy, tgt_xy, tilt: float) -> np.ndarray:
+    """TCP position (3,) (m) of the scan pose for q5 = ``-tilt`` (rad)."""
+    return _scan_tcp(robot, box_xy, tgt_xy, tilt)[:3, 3]
 
 
 def _grasp_pose(xy, yaw: float, z: float) -> np.ndarray:
@@ -216,6 +279,135 @@ def _reachable_height(
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if ok(mid) else (lo, mid)
     return lo
+
+
+def _transfer_height(robot: RobotParams, height: float, z_table: float) -> float:
+    """TCP height (m) of the transfers of a box ``height`` (m) tall: ``_LIFT`` above the
+    table, and above the robot's shoulder housing."""
+    return max(z_table + _LIFT + height, robot.d1 + 0.3 * robot.reach / 1.6)
+
+
+def _carried_path(robot, z_table: float, size, box_xy, tgt_xy, scan_xy=None) -> np.ndarray:
+    """TCP positions (n, 3) (m) between which the TCP moves in straight lines while it
+    holds a box of ``size`` from ``box_xy`` to ``tgt_xy`` (as :func:`run_pick_place` moves
+    it; ``scan_xy``: the scanner's TCP position, x, y, z, on the way)."""
+    z_grasp = z_table + size[2] + 0.001
+    z_place = z_table + size[2] + 0.002
+    z_lift = _transfer_height(robot, size[2], z_table)
+    z_above = _reachable_height(robot, tool_down([tgt_xy[0], tgt_xy[1], z_place]), z_lift, _TOOL)
+    points = [[box_xy[0], box_xy[1], z_grasp], [box_xy[0], box_xy[1], z_lift]]
+    if scan_xy is not None:
+        points.append(list(scan_xy))
+    points += [[tgt_xy[0], tgt_xy[1], z_above], [tgt_xy[0], tgt_xy[1], z_place]]
+    return np.array(points)
+
+
+class _Probe:
+    """Distance from a box carried by the gripper to the robot's own links, in the MuJoCo
+    model of the cell (the same geometry as the run's plant).
+
+    The box is a square prism that covers the box turned to any yaw (side: the box's
+    diagonal), hanging from the TCP; the TCP is tool down at radius ``rho`` from the base
+    axis, the arm on the home branch (elbow up, wrist down) facing it."""
+
+    def __init__(self, robot: RobotParams):
+        sides = [(math.hypot(s[0], s[1]),) * 2 + (s[2],) for s in _SIZES]
+        probes = [Box(f"probe_{i}", side) for i, side in enumerate(sides)]
+        self.robot = robot
+        self.plant = Plant.from_robot(robot, Cell(boxes=probes))
+        m = self.plant.model
+        body = mujoco.mjtObj.mjOBJ_BODY
+        self._geom = [m.body_geomadr[mujoco.mj_name2id(m, body, b.name)] for b in probes]
+        links = {mujoco.mj_name2id(m, body, n) for n in ("base", *link_names(robot))}
+        links.discard(mujoco.mj_name2id(m, body, TOOL_BODY))
+        self._links = [g for g in range(m.ngeom) if m.geom_bodyid[g] in links]
+        self._base_z = self.plant.cell.base_height()
+
+    def distance(self, size, rho: float, z: float) -> float:
+        """Least distance (m, at most 0.1) from the carried box to a link; -inf if the pose
+        is out of reach."""
+        i = _SIZES.index(tuple(size))
+        T = tool_down([rho, 0.0, z])
+        q = ik.nearest(T @ np.linalg.inv(_TOOL), self.robot, _Q_HOME)
+        if q is None:
+            return -math.inf
+        m, d = self.plant.model, self.plant.data
+        d.qpos[:6] = q
+        adr = m.jnt_qposadr[m.body_jntadr[m.geom_bodyid[self._geom[i]]]]
+        d.qpos[adr : adr + 3] = (rho, 0.0, self._base_z + z - 0.001 - size[2] / 2)
+        d.qpos[adr + 3 : adr + 7] = (1.0, 0.0, 0.0, 0.0)
+        mujoco.mj_kinematics(m, d)
+        g = self._geom[i]
+        return min(mujoco.mj_geomDistance(m, d, g, link, 0.1, None) for link in self._links)
+
+
+@functools.lru_cache(maxsize=16)
+def _probe(robot: RobotParams) -> _Probe:
+    return _Probe(robot)
+
+
+@functools.lru_cache(maxsize=65536)
+def _box_clearance(robot: RobotParams, size, i_rho: int, i_z: int) -> float:
+    return _probe(robot).distance(size, i_rho * _GRID, i_z * _GRID)
+
+
+def _clearance(robot: RobotParams, size, rho: float, z: float) -> float:
+    """Least distance (m) from a box of ``size`` carried with the reference TCP at radius
+    ``rho`` (m) from the base axis and height ``z`` (m) to the robot's links (looked up on
+    a grid, rounded towards the base axis and down). Near the shoulder singularity
+    (``|S| < _S_NEAR``) the TCP is where a controller that keeps out of the band goes
+    instead: round the cylinder ``|S| = 0`` at ``|S| = _S_DETOUR``, ``_DETOUR_DIP`` lower."""
+    if rho < math.hypot(robot.d4, _S_NEAR):
+        z -= _DETOUR_DIP
+    i_rho = max(math.floor(rho / _GRID), math.ceil(math.hypot(robot.d4, _S_DETOUR) / _GRID))
+    return _box_clearance(robot, tuple(size), i_rho, math.floor(z / _GRID))
+
+
+@functools.lru_cache(maxsize=256)
+def _clear_radius(robot: RobotParams, size, z: float) -> float:
+    """Least distance (m) from the base axis at which a box of ``size`` carried at TCP
+    height ``z`` (m) clears the robot's links by ``_CLEARANCE``; 0 if it clears them right
+    next to the shoulder singularity."""
+    rho = math.hypot(robot.d4, _S_DETOUR)
+    if _clearance(robot, size, rho, z) >= _CLEARANCE:
+        return 0.0
+    rho = _GRID * math.ceil(rho / _GRID)
+    while rho < robot.reach:
+        rho += _GRID
+        if _clearance(robot, size, rho, z) >= _CLEARANCE:
+            return rho
+    return math.inf
+
+
+def _feasible(robot: RobotParams, cell: Cell, size, box_xy, tgt_xy, kind: str) -> bool:
+    """Whether a box of ``size`` can be moved from ``box_xy`` to ``tgt_xy`` at all: both
+    footprints clear of the pedestal, and the box clear of the robot's own links all along
+    the straight moves that carry it (sampled every 1 cm)."""
+    half_diagonal = 0.5 * math.hypot(size[0], size[1])
+    for xy in (box_xy, tgt_xy):
+        if math.hypot(*xy) - half_diagonal < cell.pedestal_radius + _CLEARANCE:
+            return False
+    scan = None
+    if kind == "scan":  # the scanner's position (the tilt of 6-10 deg taken as 8 deg)
+        scan = _scan_position(robot, box_xy, tgt_xy, math.radians(8.0))
+    path = _carried_path(robot, _top_of_table(cell), size, box_xy, tgt_xy, scan)
+    for a, b in zip(path[:-1], path[1:]):
+        n = max(2, int(math.ceil(np.linalg.norm(b - a) / 0.01)) + 1)
+        for p in np.linspace(a, b, n):
+            if _clearance(robot, size, math.hypot(p[0], p[1]), p[2]) < _CLEARANCE:
+                return False
+    return True
+
+
+def _motion_limits(robot: RobotParams) -> tuple[CartesianLimits, CartesianLimits]:
+    """The cell's Cartesian limits (normal, slow) for ``robot``: the UR10e's, with the linear
+    ones scaled down by reach for a smaller arm. The cell's distances scale by reach, and
+    so must the speeds, accelerations and jerks of the TCP for the joints to move as they
+    do on the UR10e (a smaller arm turns its joints faster for the same TCP speed)."""
+    k = min(1.0, robot.reach / UR10E.reach)
+    return tuple(
+        replace(lim, v=k * lim.v, a=k * lim.a, j=k * lim.j) for lim in (CartesianLimits(), _SLOW)
+    )
 
 
 def _wrap_half(angle: float) -> float:
@@ -248,8 +440,10 @@ class _Runner:
         limits: CartesianLimits,
         trace: bool,
         on_step=None,
+        slow_limits: CartesianLimits = _SLOW,
     ):
         self.plant, self.ctl, self.rec, self.limits = plant, ctl, rec, limits
+        self.slow_limits = slow_limits
         self.on_step = on_step
         self.reference = plant.tcp_pose
         self.trace = {"t": [], "q": [], "qd": [], "err": []} if trace else None
@@ -277,7 +471,7 @@ class _Runner:
         """Track a Cartesian move from the current reference to ``goal``; True if the TCP
         came within ``tol`` of it before the timeout. ``slow``: the gentle limits used to
         touch down on a box or the table."""
-        limits = _SLOW if slow else self.limits
+        limits = self.slow_limits if slow else self.limits
         return self._track(CartesianMove(self.reference, goal, limits), goal, tol)
 
     def move_joints_to(self, q_goal: np.ndarray, tol: float = 0.01) -> bool:
@@ -329,7 +523,8 @@ def run_pick_place(
     ctl = make_controller(controller, robot, plant.dt, tcp_offset=tcp)
     rec = RunRecorder(robot, plant.dt)
     rec.start(np.zeros(6))
-    run = _Runner(plant, ctl, rec, CartesianLimits(), trace, on_step)
+    fast, slow = _motion_limits(robot)
+    run = _Runner(plant, ctl, rec, fast, trace, on_step, slow)
     z_table = _top_of_table(cell)
     objects = []
     for task in tasks:
@@ -346,9 +541,9 @@ def run_pick_place(
         place_z = z_table + box.size[2] + 0.002
         place = _grasp_pose(tgt.xy, place_yaw, place_z)
         lifted = grasp.copy()
-        # Transfers run above the robot's shoulder housing, so that a box carried near the
-        # base axis clears the robot itself.
-        lifted[2, 3] = max(z_table + _LIFT + box.size[2], robot.d1 + 0.3 * robot.reach / 1.6)
+        # Transfers run above the robot's shoulder housing (the generator has checked that
+        # the box clears the robot's links on the way).
+        lifted[2, 3] = _transfer_height(robot, box.size[2], z_table)
         above_place = place.copy()
         above_place[2, 3] = _reachable_height(robot, place, lifted[2, 3], tcp)
         above_grasp = grasp.copy()
