@@ -22,9 +22,9 @@ import numpy as np
 
 from models.arm import ArmParams
 from models.chain import ChainModel
+from models.chain_kinematics import ChainKinematics
 
 from .arm_barriers import ArmBarrierSet
-from .chain_kinematics import ChainKinematics
 from .config import ControllerConfig
 from .controller import _clip_norm, _rotation_vector
 from .joint_bounds import JointBounds

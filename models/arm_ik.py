@@ -8,19 +8,37 @@ pulled toward that reference (null-space term), inside the joint limits.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .arm import ArmParams
-from .chain import ChainModel
+from .chain_kinematics import ChainKinematics
 from .se3 import rotation_error
 from .validation import as_config, as_pose
 
 __all__ = ["solve_nearest"]
 
+_STALL_ITERATIONS = 40  # give up when the error has not halved over this many iterations
 
-def _pose_error(T_goal: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """[position error (m); rotation vector of R_goal R^T (rad)], base frame."""
-    return np.concatenate([T_goal[:3, 3] - T[:3, 3], rotation_error(T_goal[:3, :3], T[:3, :3])])
+
+def _pose_error(goal: tuple, p: tuple, R: tuple) -> np.ndarray:
+    """[position error (m); rotation vector of R_goal R^T (rad)], base frame, from the goal
+    (position, row-major rotation) and the current position and rotation (floats)."""
+    gp, gR = goal
+    rows = (R[0:3], R[3:6], R[6:9])
+    E = [
+        [a[0] * b[0] + a[1] * b[1] + a[2] * b[2] for b in rows] for a in (gR[0:3], gR[3:6], gR[6:9])
+    ]
+    vx, vy, vz = 0.5 * (E[2][1] - E[1][2]), 0.5 * (E[0][2] - E[2][0]), 0.5 * (E[1][0] - E[0][1])
+    s = math.sqrt(vx * vx + vy * vy + vz * vz)
+    c = 0.5 * (E[0][0] + E[1][1] + E[2][2] - 1.0)
+    if c > -0.99:  # the antisymmetric part fixes the axis
+        k = math.atan2(s, c) / s if s > 1e-12 else 1.0
+        w = (vx * k, vy * k, vz * k)
+    else:  # near a half turn
+        w = tuple(rotation_error(np.array(E), np.eye(3)))
+    return np.array([gp[0] - p[0], gp[1] - p[1], gp[2] - p[2], *w])
 
 
 def solve_nearest(
@@ -53,32 +71,40 @@ def solve_nearest(
     if q_ref.ndim != 1:
         raise ValueError(f"q_ref must have shape ({arm.dof},), got {q_ref.shape}")
     tcp = np.eye(4) if tcp is None else as_pose(tcp, name="tcp")
-    chain = ChainModel(arm)
+    chain = ChainKinematics(arm, tcp)
+    goal = (T_goal[:3, 3].tolist(), T_goal[:3, :3].ravel().tolist())
     lo, hi = np.array(arm.q_min), np.array(arm.q_max)
     rng = np.random.default_rng(rng_seed)
     for k in range(seeds):
         start = q_ref if k == 0 else np.clip(q_ref + rng.normal(0.0, 0.4, arm.dof), lo, hi)
-        q = _iterate(chain, T_goal, tcp, start, q_ref, lo, hi, tol, max_iter, damping)
+        q = _iterate(chain, goal, start, q_ref, lo, hi, tol, max_iter, damping)
         if q is not None and (accept is None or accept(q)):
             return q
     return None
 
 
-def _iterate(chain, T_goal, tcp, q, q_ref, lo, hi, tol, max_iter, damping):
-    """Damped Gauss-Newton with a null-space pull toward ``q_ref``, clipped to the limits."""
+def _iterate(chain, goal, q, q_ref, lo, hi, tol, max_iter, damping):
+    """Damped Gauss-Newton with a null-space pull toward ``q_ref``, clipped to the limits;
+    the solution, or ``None`` when it stalls or runs out of iterations."""
     q = np.clip(np.array(q, dtype=float), lo, hi)
     eye6 = np.eye(6)
-    for _ in range(max_iter):
-        T, J = chain.fk_and_jacobian(q, tcp)
-        e = _pose_error(T_goal, T)
-        if np.abs(e).max() < tol:
+    best, best_at = math.inf, 0
+    for k in range(max_iter + 1):
+        p, R, J = chain.floats(q.tolist())
+        e = _pose_error(goal, p, R)
+        err = float(np.abs(e).max())
+        if err < tol:
             return q
+        if err < 0.5 * best:
+            best, best_at = err, k
+        elif k - best_at > _STALL_ITERATIONS or k == max_iter:
+            return None
+        J = np.array(J)
         JJt = J @ J.T
         step = J.T @ np.linalg.solve(JJt + damping * eye6, e)
-        if np.abs(e).max() > 1e-6:  # the pull's second-order error would stall the polish
+        if err > 1e-6:  # the pull's second-order error would stall the polish
             N = np.eye(q.size) - J.T @ np.linalg.solve(JJt + 1e-9 * eye6, J)
             step += 0.1 * N @ (q_ref - q)
         scale = max(1.0, float(np.abs(step).max()) / 0.3)  # at most 0.3 rad per joint
         q = np.clip(q + step / scale, lo, hi)
-    T = chain.fk_and_jacobian(q, tcp)[0]
-    return q if np.abs(_pose_error(T_goal, T)).max() < tol else None
+    return None

@@ -8,7 +8,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from models import singularities
+from models import panda_singularities, singularities
+from models.arm import ArmParams
 from models.robots import RobotParams
 
 __all__ = ["plot_run", "plot_controllers"]
@@ -21,23 +22,39 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def plot_run(trace: dict, robot: RobotParams, path: Path, title: str = "") -> Path:
-    """Margins (elbow and wrist angle to a multiple of pi in deg, |S| in m) and joint speeds
-    over the limit, over time, for one run's ``trace`` (t, q, qd)."""
-    t, q, qd = np.asarray(trace["t"]), np.asarray(trace["q"]), np.asarray(trace["qd"])
+def _distances(q: np.ndarray, robot: RobotParams | ArmParams):
+    """Angles (deg) and distances (m) to the singular sets along ``q`` (N, n), by label."""
+    if isinstance(robot, ArmParams):  # the Panda's decoupled sets
+        m = panda_singularities.margins(q, robot)
+        angles = {
+            "elbow (q4 to q4s)": m["elbow"],
+            "wrist (q6 to a multiple of pi)": m["wrist"],
+        }
+        return angles, {"sqrt(Sigma) shoulder factor": m["shoulder"]}
     m = singularities.margins(q, robot)
+    angles = {"elbow": np.sin(q[:, 2]), "wrist": np.sin(q[:, 4])}
+    lengths = {
+        "|S| structural shoulder": m["shoulder"],
+        "|a2 c2 + a3 c23| (paper's q2 set)": m["shoulder_decoupled"],
+    }
+    return angles, lengths
+
+
+def plot_run(trace: dict, robot: RobotParams | ArmParams, path: Path, title: str = "") -> Path:
+    """Margins (elbow and wrist angle to the singular set in deg, shoulder distance in m) and
+    joint speeds over the limit, over time, for one run's ``trace`` (t, q, qd)."""
+    t, q, qd = np.asarray(trace["t"]), np.asarray(trace["q"]), np.asarray(trace["qd"])
+    angles, lengths = _distances(q, robot)
     fig = Figure(figsize=(9, 6.5))
     ax1, ax2, ax3 = fig.subplots(3, 1, sharex=True)
-    for name, col in (("elbow", 2), ("wrist", 4)):
-        ax1.plot(t, np.degrees(np.abs(np.arcsin(np.sin(q[:, col])))), label=name)
+    for label, sine in angles.items():
+        ax1.plot(t, np.degrees(np.abs(np.arcsin(np.clip(sine, -1.0, 1.0)))), label=label)
     ax1.axhline(2.0, color="r", ls="--", lw=1, label="band (2 deg)")
     ax1.set_ylabel("angle to singular (deg)")
     ax1.set_ylim(bottom=0)
     ax1.legend(loc="upper right", fontsize=8)
-    ax2.plot(t, np.abs(m["shoulder"]), label="|S| structural shoulder")
-    ax2.plot(
-        t, np.abs(m["shoulder_decoupled"]), label="|a2 c2 + a3 c23| (paper's q2 set)", alpha=0.7
-    )
+    for k, (label, value) in enumerate(lengths.items()):
+        ax2.plot(t, np.abs(value), label=label, alpha=1.0 if k == 0 else 0.7)
     ax2.axhline(singularities.BANDS["shoulder"], color="r", ls="--", lw=1, label="band (0.02 m)")
     ax2.set_ylabel("distance (m)")
     ax2.set_ylim(bottom=0)

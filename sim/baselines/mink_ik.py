@@ -23,8 +23,9 @@ class MinkBaseline:
     proportional gain ``kp`` (1/s); the velocity limit is the robot's ``qd_max``.
     It tracks the MJCF's ``tcp`` site (``tcp_offset``: 4x4 flange -> TCP). ``twist``
     feed-forward is not supported by mink's FrameTask and is ignored. A redundant arm
-    (more than 6 joints) also gets mink's ``PostureTask`` (cost ``posture_cost``) toward
-    the configuration of the first step after :meth:`reset`, as mink's own examples do.
+    (more than 6 joints) also gets mink's ``PostureTask`` (cost ``posture_cost``, with the
+    frame task's gain so that its pull does not outweigh the slowed frame task) toward the
+    configuration of the first step after :meth:`reset` or the one :meth:`set_posture` gives.
     """
 
     def __init__(
@@ -47,7 +48,9 @@ class MinkBaseline:
         names = [self.model.joint(i).name for i in range(self.model.njnt)]
         speeds = {n: v for n, v in zip(names, robot.qd_max)}
         self.limits = [mink.ConfigurationLimit(self.model), mink.VelocityLimit(self.model, speeds)]
-        self.posture = mink.PostureTask(self.model, cost=posture_cost) if robot.dof > 6 else None
+        self.posture = None
+        if robot.dof > 6:
+            self.posture = mink.PostureTask(self.model, cost=posture_cost, gain=self.task.gain)
         self.tasks = [self.task] if self.posture is None else [self.task, self.posture]
         self.failures = 0
         self._posture_set = False
@@ -55,6 +58,12 @@ class MinkBaseline:
     def reset(self, qd0=None) -> None:
         self.failures = 0
         self._posture_set = False
+
+    def set_posture(self, q) -> None:
+        """Target (n,) rad of the posture task (redundant arms) from now on."""
+        if self.posture is not None:
+            self.posture.set_target(np.asarray(q, dtype=float))
+            self._posture_set = True
 
     def step(self, q, target_pose, twist=None) -> np.ndarray:
         """Joint velocity (n,) rad/s; zero when mink finds no solution (counted)."""

@@ -6,13 +6,12 @@ from __future__ import annotations
 import argparse
 import time
 
-from models.robots import ROBOTS
 from sim.plots import plot_run
 from sim.render import Renderer, RenderError, write_gif
 from sim.scenarios.pick_place import run_pick_place
 from sim.scene import CAMERA
 
-from .common import add_output, add_robot, output_dir, write_json
+from .common import add_output, add_robot, output_dir, robot_named, write_json
 from .pick_place import format_table, summarize
 
 __all__ = ["HELP", "add_arguments", "run"]
@@ -57,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     if not (1 <= args.objects <= 4):
         raise ValueError(f"--objects must be in 1..4, got {args.objects}")
     out = output_dir(args.out)
-    robot = ROBOTS[args.robot]
+    robot = robot_named(args.robot)
     gif = None if args.no_gif else _GifRecorder(every=round(1.0 / (_FPS * 0.002)))
     t0 = time.perf_counter()
     result = run_pick_place(args.seed, "spherify", robot, args.objects, trace=True, on_step=gif)

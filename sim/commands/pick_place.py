@@ -9,13 +9,13 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 from tqdm import tqdm
 
-from models.robots import ROBOTS
+from models.arm import ArmParams
 from sim.cli import CliError
 from sim.controllers import CONTROLLERS, resolve_names
 from sim.plots import plot_controllers, plot_run
 from sim.scenarios.pick_place import run_pick_place
 
-from .common import add_output, add_robot, fmt, output_dir, write_json
+from .common import add_output, add_robot, fmt, output_dir, robot_named, write_json
 
 __all__ = ["HELP", "add_arguments", "run", "summarize", "format_table", "run_cells"]
 
@@ -41,7 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _one(job):
     seed, controller, robot_name, objects, trace = job
-    result = run_pick_place(seed, controller, ROBOTS[robot_name], objects, trace=trace)
+    result = run_pick_place(seed, controller, robot_named(robot_name), objects, trace=trace)
     return result.as_dict(), result.trace
 
 
@@ -147,6 +147,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--jobs must be at least 1, got {args.jobs}")
     out = output_dir(args.out)
     controllers = resolve_names(args.controller or ["spherify"])
+    if isinstance(robot_named(args.robot), ArmParams) and "spherify-decoupled" in controllers:
+        raise CliError(f"--controller spherify-decoupled: not available for {args.robot}")
     seeds = list(range(args.seed, args.seed + args.runs))
     runs, traces = run_cells(
         args.robot, controllers, seeds, args.objects, args.jobs, progress=not args.json
@@ -157,7 +159,10 @@ def run(args: argparse.Namespace) -> int:
         figures.append(
             str(
                 plot_run(
-                    trace, ROBOTS[args.robot], out / f"run_{name}.png", f"{name}, seed {args.seed}"
+                    trace,
+                    robot_named(args.robot),
+                    out / f"run_{name}.png",
+                    f"{name}, seed {args.seed}",
                 )
             )
         )

@@ -41,7 +41,7 @@ import mujoco
 import numpy as np
 from scipy.optimize import brentq
 
-from models import DHModel, ik
+from models.arm import ArmParams
 from models.mjcf import link_names
 from models.robots import UR10E, RobotParams
 
@@ -52,6 +52,7 @@ from ..scene import TOOL_BODY, Box, Cell, Target, VacuumGripper
 from .cartesian_motion import CartesianLimits, CartesianMove
 from .joint_motion import JointMove
 from .reference import axis_angle_matrix, tool_down
+from .task_kinematics import task_kinematics
 
 __all__ = ["PickTask", "generate_tasks", "run_pick_place", "KINDS"]
 
@@ -82,7 +83,8 @@ _CLEARANCE = 0.015
 _S_NEAR, _S_DETOUR, _DETOUR_DIP = 0.06, 0.03, 0.03
 _SCAN_ELBOW_DEG = 15.0  # least elbow angle from stretched with the tool down at the scanner
 _GRID = 0.005  # m: step of the clearance look-up (radius and height, rounded inwards/down)
-_Q_HOME = np.array([math.pi, -1.9, 1.9, -1.57, -1.57, 0.0])  # arm over +x, elbow up
+
+_kinematics = functools.lru_cache(maxsize=16)(task_kinematics)
 
 
 @dataclass
@@ -126,24 +128,23 @@ def _top_of_table(cell: Cell) -> float:
     return -cell.pedestal_height
 
 
-def _horizontal_reach(robot: RobotParams, z: float, elbow_deg: float = 6.0) -> float:
+def _horizontal_reach(robot, z: float, elbow_deg: float = 6.0) -> float:
     """Largest radius (m) at which a tool-down flange pose at height ``z`` has an IK
     solution with the elbow at least ``elbow_deg`` from stretched: the edge of the reach
     a controller that keeps out of the elbow band can use."""
+    kin = _kinematics(robot)
     lo, hi = 0.2, robot.reach
-    min_sin = math.sin(math.radians(elbow_deg))
     for _ in range(30):
         mid = 0.5 * (lo + hi)
-        sols = ik.solve(tool_down([mid, 0.0, z]), robot)
-        if len(sols) and np.abs(np.sin(sols[:, 2])).max() >= min_sin:
-            lo = mid
-        else:
-            hi = mid
+        lo, hi = (mid, hi) if kin.reachable(tool_down([mid, 0.0, z]), elbow_deg) else (lo, mid)
     return lo
 
 
 def generate_tasks(
-    seed: int, robot: RobotParams = UR10E, n_objects: int = 3, tool_length: float = 0.095
+    seed: int,
+    robot: RobotParams | ArmParams = UR10E,
+    n_objects: int = 3,
+    tool_length: float = 0.095,
 ) -> tuple[Cell, list[PickTask]]:
     """A cell with ``n_objects`` boxes and targets for ``seed``; the first three tasks are
     one ``opposite``, one ``reach`` and one ``scan`` (in random order), then ``plain``."""
@@ -157,6 +158,7 @@ def generate_tasks(
     kinds = list(rng.permutation(["opposite", "reach", "scan"]))[:n_objects]
     kinds += ["plain"] * (n_objects - len(kinds))
     tasks, used = [], []
+    top = _kinematics(robot).max_azimuth  # pi for a UR; the Panda's q1 is limited
 
     def free(xy, clearance=0.16) -> bool:
         return all(np.hypot(xy[0] - u[0], xy[1] - u[1]) > clearance for u in used) and (
@@ -173,7 +175,7 @@ def generate_tasks(
         z_lift = _transfer_height(robot, size[2], z_table)
         d_clear = _clear_radius(robot, size, z_lift)
         for _ in range(200):
-            a_box = rng.uniform(-math.pi, math.pi)
+            a_box = rng.uniform(-top, top)
             r_box = rng.uniform(0.45, 0.7) * reach
             if kind == "opposite":
                 r_tgt = rng.uniform(0.45, 0.7) * reach
@@ -184,10 +186,12 @@ def generate_tasks(
                     continue
                 a_tgt = a_box + math.pi + rng.choice([-1.0, 1.0]) * _gap(r_box, r_tgt, d)
             elif kind == "reach":
-                r_tgt, a_tgt = rng.uniform(0.90, 0.96) * reach, rng.uniform(-math.pi, math.pi)
+                r_tgt, a_tgt = rng.uniform(0.90, 0.96) * reach, rng.uniform(-top, top)
             else:
-                r_tgt, a_tgt = rng.uniform(0.4, 0.75) * reach, rng.uniform(-math.pi, math.pi)
+                r_tgt, a_tgt = rng.uniform(0.4, 0.75) * reach, rng.uniform(-top, top)
             box_xy, tgt_xy = polar(r_box, a_box), polar(r_tgt, a_tgt)
+            if top < math.pi and not _faces_within(box_xy, tgt_xy, top):
+                continue
             if (
                 free(box_xy)
                 and free(tgt_xy)
@@ -205,6 +209,16 @@ def generate_tasks(
         scan = _scan_pose(robot, rng, box_xy, tgt_xy) if kind == "scan" else None
         tasks.append(PickTask(box, target, kind, scan))
     return cell.with_objects(boxes=[t.box for t in tasks], targets=[t.target for t in tasks]), tasks
+
+
+def _faces_within(a_xy, b_xy, top: float) -> bool:
+    """Whether the straight line from ``a_xy`` to ``b_xy`` (m) keeps its azimuth within
+    ``[-top, top]`` (rad) all along, so that an arm whose q1 cannot turn round follows it."""
+    for u in np.linspace(0.0, 1.0, 41):
+        x, y = (1 - u) * np.asarray(a_xy) + u * np.asarray(b_xy)
+        if abs(math.atan2(y, x)) > top:
+            return False
+    return True
 
 
 def _widest_gap(r1: float, r2: float) -> float:
@@ -225,24 +239,24 @@ def _gap(r1: float, r2: float, d: float) -> float:
 
 def _scan_pose(robot, rng, box_xy, tgt_xy) -> np.ndarray:
     """The TCP pose of a configuration facing between box and target with q5 6-10 deg from
-    zero: the tool's axis 6-10 deg off the joint-4 axis, next to the wrist singularity."""
+    zero: the tool's axis 6-10 deg off the joint-4 axis, next to the wrist singularity (on
+    the Panda: q6 6-10 deg from pi, axis 7 near axis 5)."""
     return _scan_tcp(robot, box_xy, tgt_xy, math.radians(rng.uniform(6.0, 10.0)))
 
 
 def _scan_tcp(robot, box_xy, tgt_xy, tilt: float) -> np.ndarray:
-    """The scan pose of :func:`_scan_pose` for q5 = ``-tilt`` (rad).
+    """The scan pose of :func:`_scan_pose` ``tilt`` (rad) from the wrist-singular set.
 
     The part is turned to the scanner and back at the scan pose's position, so the tool
     down there must be within reach too (with the elbow ``_SCAN_ELBOW_DEG`` from
-    stretched): on an arm too small for that with this gripper (the UR3e) the elbow is
-    folded further, in steps of 0.05 rad, with q2 + q3 + q4 (the tool's orientation) kept."""
+    stretched): on an arm too small for that with this gripper (the UR3e; the Panda) the
+    elbow is folded further, in steps of 0.05 rad, the tool's orientation kept."""
     mid = 0.5 * (np.asarray(box_xy) + np.asarray(tgt_xy))
-    dh, min_sin = DHModel(robot), math.sin(math.radians(_SCAN_ELBOW_DEG))
+    kin = _kinematics(robot)
     for fold in np.arange(0.0, 1.0, 0.05):
-        q = np.array([math.atan2(-mid[1], -mid[0]), -1.7, 1.7 + fold, -1.57 - fold, -tilt, 0.0])
-        T = dh.fk(q) @ _TOOL
-        sols = ik.solve(tool_down(T[:3, 3]) @ np.linalg.inv(_TOOL), robot)
-        if len(sols) and np.abs(np.sin(sols[:, 2])).max() >= min_sin:
+        q = kin.scan_configuration(math.atan2(mid[1], mid[0]), tilt, fold)
+        T = kin.fk(q) @ _TOOL
+        if kin.reachable(tool_down(T[:3, 3]) @ np.linalg.inv(_TOOL), _SCAN_ELBOW_DEG):
             return T
     raise ValueError(f"{robot.name}: no scan pose with the tool down within reach")
 
@@ -260,17 +274,16 @@ def _grasp_pose(xy, yaw: float, z: float) -> np.ndarray:
 
 
 def _reachable_height(
-    robot: RobotParams, pose: np.ndarray, z_max: float, tcp: np.ndarray, elbow_deg: float = 8.0
+    robot, pose: np.ndarray, z_max: float, tcp: np.ndarray, elbow_deg: float = 8.0
 ) -> float:
     """Highest TCP height (m) in [pose z, z_max] above ``pose`` that the arm reaches with the
     elbow at least ``elbow_deg`` from stretched (transfers to the edge of reach run lower)."""
-    min_sin = math.sin(math.radians(elbow_deg))
+    kin = _kinematics(robot)
 
     def ok(z: float) -> bool:
         T = pose.copy()
         T[2, 3] = z
-        sols = ik.solve(T @ np.linalg.inv(tcp), robot)
-        return bool(len(sols)) and np.abs(np.sin(sols[:, 2])).max() >= min_sin
+        return kin.reachable(T @ np.linalg.inv(tcp), elbow_deg)
 
     if ok(z_max):
         return z_max
@@ -281,10 +294,11 @@ def _reachable_height(
     return lo
 
 
-def _transfer_height(robot: RobotParams, height: float, z_table: float) -> float:
+def _transfer_height(robot, height: float, z_table: float) -> float:
     """TCP height (m) of the transfers of a box ``height`` (m) tall: ``_LIFT`` above the
     table, and above the robot's shoulder housing."""
-    return max(z_table + _LIFT + height, robot.d1 + 0.3 * robot.reach / 1.6)
+    shoulder = _kinematics(robot).shoulder_height
+    return max(z_table + _LIFT + height, shoulder + 0.3 * robot.reach / 1.6)
 
 
 def _carried_path(robot, z_table: float, size, box_xy, tgt_xy, scan_xy=None) -> np.ndarray:
@@ -310,7 +324,7 @@ class _Probe:
     diagonal), hanging from the TCP; the TCP is tool down at radius ``rho`` from the base
     axis, the arm on the home branch (elbow up, wrist down) facing it."""
 
-    def __init__(self, robot: RobotParams):
+    def __init__(self, robot):
         sides = [(math.hypot(s[0], s[1]),) * 2 + (s[2],) for s in _SIZES]
         probes = [Box(f"probe_{i}", side) for i, side in enumerate(sides)]
         self.robot = robot
@@ -328,11 +342,12 @@ class _Probe:
         is out of reach."""
         i = _SIZES.index(tuple(size))
         T = tool_down([rho, 0.0, z])
-        q = ik.nearest(T @ np.linalg.inv(_TOOL), self.robot, _Q_HOME)
+        kin = _kinematics(self.robot)
+        q = kin.nearest(T @ np.linalg.inv(_TOOL), kin.facing(0.0))
         if q is None:
             return -math.inf
         m, d = self.plant.model, self.plant.data
-        d.qpos[:6] = q
+        d.qpos[: q.size] = q
         adr = m.jnt_qposadr[m.body_jntadr[m.geom_bodyid[self._geom[i]]]]
         d.qpos[adr : adr + 3] = (rho, 0.0, self._base_z + z - 0.001 - size[2] / 2)
         d.qpos[adr + 3 : adr + 7] = (1.0, 0.0, 0.0, 0.0)
@@ -342,33 +357,34 @@ class _Probe:
 
 
 @functools.lru_cache(maxsize=16)
-def _probe(robot: RobotParams) -> _Probe:
+def _probe(robot) -> _Probe:
     return _Probe(robot)
 
 
 @functools.lru_cache(maxsize=65536)
-def _box_clearance(robot: RobotParams, size, i_rho: int, i_z: int) -> float:
+def _box_clearance(robot, size, i_rho: int, i_z: int) -> float:
     return _probe(robot).distance(size, i_rho * _GRID, i_z * _GRID)
 
 
-def _clearance(robot: RobotParams, size, rho: float, z: float) -> float:
+def _clearance(robot, size, rho: float, z: float) -> float:
     """Least distance (m) from a box of ``size`` carried with the reference TCP at radius
     ``rho`` (m) from the base axis and height ``z`` (m) to the robot's links (looked up on
     a grid, rounded towards the base axis and down). Near the shoulder singularity
     (``|S| < _S_NEAR``) the TCP is where a controller that keeps out of the band goes
     instead: round the cylinder ``|S| = 0`` at ``|S| = _S_DETOUR``, ``_DETOUR_DIP`` lower."""
-    if rho < math.hypot(robot.d4, _S_NEAR):
+    d4 = _kinematics(robot).shoulder_radius
+    if rho < math.hypot(d4, _S_NEAR):
         z -= _DETOUR_DIP
-    i_rho = max(math.floor(rho / _GRID), math.ceil(math.hypot(robot.d4, _S_DETOUR) / _GRID))
+    i_rho = max(math.floor(rho / _GRID), math.ceil(math.hypot(d4, _S_DETOUR) / _GRID))
     return _box_clearance(robot, tuple(size), i_rho, math.floor(z / _GRID))
 
 
 @functools.lru_cache(maxsize=256)
-def _clear_radius(robot: RobotParams, size, z: float) -> float:
+def _clear_radius(robot, size, z: float) -> float:
     """Least distance (m) from the base axis at which a box of ``size`` carried at TCP
     height ``z`` (m) clears the robot's links by ``_CLEARANCE``; 0 if it clears them right
     next to the shoulder singularity."""
-    rho = math.hypot(robot.d4, _S_DETOUR)
+    rho = math.hypot(_kinematics(robot).shoulder_radius, _S_DETOUR)
     if _clearance(robot, size, rho, z) >= _CLEARANCE:
         return 0.0
     rho = _GRID * math.ceil(rho / _GRID)
@@ -379,7 +395,7 @@ def _clear_radius(robot: RobotParams, size, z: float) -> float:
     return math.inf
 
 
-def _feasible(robot: RobotParams, cell: Cell, size, box_xy, tgt_xy, kind: str) -> bool:
+def _feasible(robot, cell: Cell, size, box_xy, tgt_xy, kind: str) -> bool:
     """Whether a box of ``size`` can be moved from ``box_xy`` to ``tgt_xy`` at all: both
     footprints clear of the pedestal, and the box clear of the robot's own links all along
     the straight moves that carry it (sampled every 1 cm)."""
@@ -399,7 +415,7 @@ def _feasible(robot: RobotParams, cell: Cell, size, box_xy, tgt_xy, kind: str) -
     return True
 
 
-def _motion_limits(robot: RobotParams) -> tuple[CartesianLimits, CartesianLimits]:
+def _motion_limits(robot) -> tuple[CartesianLimits, CartesianLimits]:
     """The cell's Cartesian limits (normal, slow) for ``robot``: the UR10e's, with the linear
     ones scaled down by reach for a smaller arm. The cell's distances scale by reach, and
     so must the speeds, accelerations and jerks of the TCP for the joints to move as they
@@ -415,12 +431,10 @@ def _wrap_half(angle: float) -> float:
     return (angle + math.pi / 2) % math.pi - math.pi / 2
 
 
-def _natural_yaw(robot: RobotParams, xy) -> float:
-    """Tool yaw (rad) of a tool-down pose above ``xy`` with q6 = 0: the arm faces the point
-    (q1 about its azimuth plus pi), so the yaw turns with the azimuth."""
-    q = np.array([math.atan2(xy[1], xy[0]) + math.pi, -1.9, 1.9, -1.57, -1.57, 0.0])
-    T = DHModel(robot).fk(q)
-    return math.atan2(T[1, 0], T[0, 0])
+def _natural_yaw(robot, xy) -> float:
+    """Tool yaw (rad) of a tool-down pose above ``xy`` in the home posture facing the point
+    (UR: q6 = 0), so the yaw turns with the azimuth."""
+    return _kinematics(robot).natural_yaw(math.atan2(xy[1], xy[0]))
 
 
 def _yaw_error_deg(yaw: float, goal: float, square: bool) -> float:
@@ -475,8 +489,12 @@ class _Runner:
         return self._track(CartesianMove(self.reference, goal, limits), goal, tol)
 
     def move_joints_to(self, q_goal: np.ndarray, tol: float = 0.01) -> bool:
-        """Track the TCP along a joint-space move from the measured q to ``q_goal``."""
+        """Track the TCP along a joint-space move from the measured q to ``q_goal``; a
+        redundant arm's controller (``set_posture``) takes ``q_goal`` as its rest posture
+        from here on, so its self-motion settles where the move ends."""
         move = JointMove(self.plant.robot, self.plant.q, q_goal, self.plant.tcp_offset)
+        if hasattr(self.ctl, "set_posture"):
+            self.ctl.set_posture(q_goal)
         return self._track(move, move.sample(move.duration)[0], tol)
 
     def _track(self, move, goal: np.ndarray, tol: float) -> bool:
@@ -504,7 +522,7 @@ class _Runner:
 def run_pick_place(
     seed: int,
     controller: str = "spherify",
-    robot: RobotParams = UR10E,
+    robot: RobotParams | ArmParams = UR10E,
     n_objects: int = 3,
     trace: bool = False,
     on_step=None,
@@ -517,12 +535,13 @@ def run_pick_place(
     (controller,) = resolve_names([controller])
     cell, tasks = generate_tasks(seed, robot, n_objects)
     plant = Plant.from_robot(robot, cell)
-    q0 = ik.nearest(_grasp_pose((0.5 * robot.reach, 0.0), 0.0, 0.4), robot, _Q_HOME)
+    kin = _kinematics(robot)
+    q0 = kin.nearest(_grasp_pose((0.5 * robot.reach, 0.0), 0.0, 0.4), kin.facing(0.0))
     plant.reset(q0)
     tcp = plant.tcp_offset
     ctl = make_controller(controller, robot, plant.dt, tcp_offset=tcp)
     rec = RunRecorder(robot, plant.dt)
-    rec.start(np.zeros(6))
+    rec.start(np.zeros(robot.dof))
     fast, slow = _motion_limits(robot)
     run = _Runner(plant, ctl, rec, fast, trace, on_step, slow)
     z_table = _top_of_table(cell)
@@ -550,9 +569,8 @@ def run_pick_place(
         above_grasp[2, 3] = top + _APPROACH
         # Approach in joint space from the home posture's branch, unwound: a moveJ keeps
         # the joints away from their +-2 pi limits over many transfers.
-        q_ref = _Q_HOME.copy()
-        q_ref[0] = math.atan2(-box.xy[1], -box.xy[0])  # facing the box, in (-pi, pi]
-        q_above = ik.nearest(above_grasp @ np.linalg.inv(tcp), robot, q_ref)
+        q_ref = kin.facing(math.atan2(box.xy[1], box.xy[0]))
+        q_above = kin.nearest(above_grasp @ np.linalg.inv(tcp), q_ref)
         reached = q_above is not None and run.move_joints_to(q_above)
         # Arrive within 0.8 mm: the reference is 1 mm above the box and the cup seals
         # within 2 mm, so a controller that lags there gets no grasp.

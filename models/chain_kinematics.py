@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from models.arm import ArmParams
+from .arm import ArmParams
 
 __all__ = ["ChainKinematics"]
 
