@@ -25,6 +25,7 @@ from models.chain import ChainModel
 from models.chain_kinematics import ChainKinematics
 
 from .arm_barriers import ArmBarrierSet
+from .base import VelocityController
 from .config import ControllerConfig
 from .controller import _clip_norm, _rotation_vector
 from .joint_bounds import JointBounds
@@ -42,7 +43,7 @@ _ROW_TOL = 1e-7
 _MU = 1e-6  # m^2: regularisation of J J^T in the null-space projector
 
 
-class ArmController:
+class ArmController(VelocityController):
     """Velocity controller of a Panda-type 7-DoF arm that tracks a TCP target, never enters
     a band of the decoupled sets and resolves the redundancy with a posture task.
 
@@ -65,11 +66,7 @@ class ArmController:
     ):
         if not isinstance(arm, ArmParams):
             raise ValueError(f"arm must be a models.ArmParams, got {type(arm).__name__}")
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be a finite number > 0 (s), got {dt!r}")
-        config = ControllerConfig() if config is None else config
-        if not isinstance(config, ControllerConfig):
-            raise ValueError(f"config must be a ControllerConfig, got {type(config).__name__}")
+        dt, config = self._checked_settings(dt, config)
         if config.task != "tcp":
             raise ValueError(f"config.task must be 'tcp' for a 7-DoF arm, got {config.task!r}")
         if config.barriers.q2_model:
@@ -78,7 +75,7 @@ class ArmController:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
         self.robot = self.arm = arm
-        self.dt, self.config, self.n = float(dt), config, arm.dof
+        self.dt, self.config, self.n = dt, config, arm.dof
         self.chain = ChainModel(arm)
         self.barriers = ArmBarrierSet(arm, config.barriers, self.dt)  # checks the structure
         self.kinematics = ChainKinematics(arm, config.tcp_offset_matrix())
@@ -116,19 +113,6 @@ class ArmController:
     def set_posture(self, q) -> None:
         """Rest posture (n,) rad of the null-space task from now on (until :meth:`reset`)."""
         self.posture = self._check_q(q, "posture")
-
-    def stop(self) -> None:
-        """From the next :meth:`step` on, decelerate to rest at the acceleration limits."""
-        self._stopping = True
-
-    def resume(self) -> None:
-        """Leave the stop mode of :meth:`stop`."""
-        self._stopping = False
-
-    @property
-    def last_command(self) -> np.ndarray:
-        """The last command returned by :meth:`step` (rad/s)."""
-        return self._qd_prev.copy()
 
     # -- input checks --------------------------------------------------------------------
     def _check_vec(self, x, name: str) -> np.ndarray:
@@ -262,25 +246,4 @@ class ArmController:
         if self._info is None:
             return ControllerStatus()
         qd, lo, hi, values, code, errors, rows, inside = self._info
-        limited = self.bounds.active(qd, lo, hi)
-        active = ()
-        if rows is not None:
-            G, h = rows
-            slack = G @ qd - h
-            active = tuple(n for k, n in enumerate(self.barriers.names) if slack[k] >= -1e-9)
-        if code == "tracking" and (limited or active):
-            code = "limited"
-        e_pos, e_rot = 0.0, 0.0
-        if errors is not None:
-            e_pos, e_rot = math.sqrt(sum(v * v for v in errors[0])), errors[1]
-        return ControllerStatus(
-            code=code,
-            limited_by=limited,
-            active_barriers=active,
-            inside=tuple(inside),
-            solver=self.qp.name,
-            iterations=self.qp.iterations,
-            position_error_m=float(e_pos),
-            rotation_error_rad=float(e_rot),
-            margins={k: float(v) for k, v in values.items()},
-        )
+        return self._make_status(qd, lo, hi, code, errors, rows, inside, values)

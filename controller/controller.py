@@ -25,6 +25,7 @@ import numpy as np
 from models.robots import RobotParams
 
 from .barriers import BarrierSet
+from .base import VelocityController
 from .config import ControllerConfig
 from .joint_bounds import JointBounds
 from .qp import make_backend
@@ -79,7 +80,7 @@ def _clip_norm(x: float, y: float, z: float, limit: float):
     return x, y, z
 
 
-class SingularityAwareController:
+class SingularityAwareController(VelocityController):
     """Velocity controller that tracks a TCP target and never enters a singular band.
 
     ``robot``: a :class:`models.RobotParams`; ``dt`` (s): the control period;
@@ -91,12 +92,8 @@ class SingularityAwareController:
     ):
         if not isinstance(robot, RobotParams):
             raise ValueError(f"robot must be a models.RobotParams, got {type(robot).__name__}")
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be a finite number > 0 (s), got {dt!r}")
-        config = ControllerConfig() if config is None else config
-        if not isinstance(config, ControllerConfig):
-            raise ValueError(f"config must be a ControllerConfig, got {type(config).__name__}")
-        self.robot, self.dt, self.config = robot, float(dt), config
+        dt, config = self._checked_settings(dt, config)
+        self.robot, self.dt, self.config = robot, dt, config
         self._decoupled = config.task == "decoupled"
         self.kinematics = UrKinematics(robot, config.tcp_offset_matrix())
         self.bounds = JointBounds(
@@ -144,19 +141,6 @@ class SingularityAwareController:
         self.barriers.reset()
         if self._smoother is not None:
             self._smoother.reset(self._qd_prev)
-
-    def stop(self) -> None:
-        """From the next :meth:`step` on, decelerate to rest at the acceleration limits."""
-        self._stopping = True
-
-    def resume(self) -> None:
-        """Leave the stop mode of :meth:`stop`; tracking restarts from the current command."""
-        self._stopping = False
-
-    @property
-    def last_command(self) -> np.ndarray:
-        """The last command returned by :meth:`step` (rad/s)."""
-        return np.array(self._qd_prev)
 
     # -- input checks --------------------------------------------------------------------
     @staticmethod
@@ -354,25 +338,6 @@ class SingularityAwareController:
         qd, lo, hi, values, code, errors, solved, inside = self._info
         from models.singularities import MARGIN_NAMES
 
-        limited = self.bounds.active(qd, lo, hi)
-        active = ()
-        if solved:  # the rows of the last step are still in self._G, self._h
-            slack = self._G @ np.array(qd) - np.array(self._h)
-            active = tuple(n for n, s in zip(self.barriers.names, slack) if s >= -1e-9)
-        if code == "tracking" and (limited or active):
-            code = "limited"
-        e_pos, e_rot = 0.0, 0.0
-        if errors is not None:
-            dp = np.array(errors[0])
-            e_pos, e_rot = math.sqrt(float(dp @ dp)), errors[1]
-        return ControllerStatus(
-            code=code,
-            limited_by=limited,
-            active_barriers=active,
-            inside=tuple(inside),
-            solver=self.qp.name,
-            iterations=self.qp.iterations,
-            position_error_m=float(e_pos),
-            rotation_error_rad=float(e_rot),
-            margins={n: float(v) for n, v in zip(MARGIN_NAMES, values)},
-        )
+        rows = (self._G, self._h) if solved else None  # the last step's rows are still there
+        margins = dict(zip(MARGIN_NAMES, values))
+        return self._make_status(qd, lo, hi, code, errors, rows, inside, margins)
