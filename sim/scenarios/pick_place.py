@@ -437,6 +437,33 @@ def _natural_yaw(robot, xy) -> float:
     return _kinematics(robot).natural_yaw(math.atan2(xy[1], xy[0]))
 
 
+def _turning_waypoints(kin, start: np.ndarray, goal: np.ndarray) -> list[np.ndarray]:
+    """Intermediate poses of a transfer for an arm whose q1 cannot turn round (the Panda).
+
+    A straight move turns the tool by the shortest rotation; when the arm's azimuth sweeps
+    the other way round (more than pi), the last joint would unwind by a full turn against
+    its limits. For such arms the transfer is split in thirds along the same line, the
+    tool's yaw turning with the azimuth; a UR (q1 and q6 turn +-2 pi) gets none."""
+    if kin.max_azimuth >= math.pi:
+        return []
+    a, b = start[:3, 3], goal[:3, 3]
+    points = [a + u * (b - a) for u in np.linspace(0.0, 1.0, 41)]
+    azimuths = np.unwrap([math.atan2(p[1], p[0]) for p in points])
+    sweep = float(azimuths[-1] - azimuths[0])
+    yaw = lambda T: math.atan2(T[1, 0], T[0, 0])  # noqa: E731
+    turn = yaw(goal) - yaw(start)
+    turn += 2.0 * math.pi * round((sweep - turn) / (2.0 * math.pi))  # the way the arm turns
+    if abs(turn) <= 0.5 * math.pi:
+        return []
+    out = []
+    for u in (1.0 / 3.0, 2.0 / 3.0):
+        T = start.copy()
+        T[:3, 3] = a + u * (b - a)
+        T[:3, :3] = axis_angle_matrix([0.0, 0.0, u * turn]) @ start[:3, :3]
+        out.append(T)
+    return out
+
+
 def _yaw_error_deg(yaw: float, goal: float, square: bool) -> float:
     period = math.pi / 2 if square else math.pi
     e = (yaw - goal) % period
@@ -587,6 +614,8 @@ def run_pick_place(
             run.move_to(back, tol=0.01)
             run.move_to(shown, tol=0.02)
             run.move_to(back, tol=0.01)
+        for waypoint in _turning_waypoints(kin, run.reference, above_place):
+            run.move_to(waypoint, tol=0.01)
         run.move_to(above_place, tol=0.01, slow=task.kind == "reach")
         placed = run.move_to(place, slow=True)
         plant.release()
