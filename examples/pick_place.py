@@ -1,6 +1,6 @@
 """One seeded pick-and-place cell with our controller on the MuJoCo plant.
 
-    python examples/pick_place.py [--seed 0] [--controller spherify]
+    python examples/pick_place.py [--seed 0] [--controller spherify] [--robot panda]
 
 The library call behind ``spherify pick-place``: ``sim.scenarios.pick_place.run_pick_place``.
 """
@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 
+import models
 from sim.controllers import CONTROLLERS
 from sim.scenarios.pick_place import run_pick_place
 
@@ -16,8 +17,10 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--controller", choices=CONTROLLERS, default="spherify")
+    parser.add_argument("--robot", default="ur10e", help="a UR e-Series name or panda")
     args = parser.parse_args()
-    result = run_pick_place(args.seed, args.controller)
+    robot = models.PANDA if args.robot == "panda" else models.get_robot(args.robot)
+    result = run_pick_place(args.seed, args.controller, robot)
     row = result.as_dict()
     for obj in row["objects"]:
         print(
