@@ -21,7 +21,6 @@ import math
 import numpy as np
 
 from models.arm import ArmParams
-from models.chain import ChainModel
 from models.chain_kinematics import ChainKinematics
 
 from .arm_barriers import ArmBarrierSet
@@ -76,7 +75,6 @@ class ArmController(VelocityController):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
         self.robot = self.arm = arm
         self.dt, self.config, self.n = dt, config, arm.dof
-        self.chain = ChainModel(arm)
         self.barriers = ArmBarrierSet(arm, config.barriers, self.dt)  # checks the structure
         self.kinematics = ChainKinematics(arm, config.tcp_offset_matrix())
         self.bounds = JointBounds(
