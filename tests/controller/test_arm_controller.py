@@ -184,7 +184,9 @@ def test_smoothing_keeps_the_hard_bounds():
     assert band_distances(qs)[1] >= 4.0 - 1e-6
 
 
-@pytest.mark.parametrize("solver", ["osqp", "proxqp"])
+@pytest.mark.parametrize(
+    "solver", ["osqp", "qpsolvers"] + (["proxqp"] if controller.qp.proxqp_available() else [])
+)
 def test_backends_agree_with_daqp(solver):
     target = CHAIN.fk(_deep(5, math.pi))
     qs_ref, _, _ = run(READY, target, 1.0)
