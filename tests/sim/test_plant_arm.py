@@ -12,6 +12,7 @@ from models.se3 import rot_z, rotation_error
 from sim import scene
 from sim.plant import HOME, PANDA_READY, home_configuration
 from tests.conftest import random_configs
+from tests.sim.test_plant import _move
 
 CHAIN = models.ChainModel(PANDA)
 
@@ -144,20 +145,6 @@ def _ik(plant, T_goal, seed):
             dq += (np.eye(7) - J_pinv @ J) @ (0.1 * (rest - q))
         q = np.clip(q + dq * min(1.0, 0.2 / np.abs(dq).max()), lo, hi)
     raise AssertionError("IK did not converge")
-
-
-def _move(plant, q_goal, duration):
-    """Minimum-jerk joint move as velocity commands (feed-forward + position correction)."""
-    q0 = plant.q
-    n = round(duration / plant.dt)
-    for k in range(1, n + 1):
-        s = k / n
-        ref = q0 + (q_goal - q0) * s**3 * (10 - 15 * s + 6 * s**2)
-        ff = (q_goal - q0) * 30 * s**2 * (1 - s) ** 2 / duration
-        info = plant.step(ff + 10.0 * (ref - plant.q))
-    for _ in range(round(0.2 / plant.dt)):
-        info = plant.step(10.0 * (q_goal - plant.q))
-    return info
 
 
 def test_grasp_carry_release_puts_the_box_where_the_tcp_left_it():
