@@ -142,11 +142,7 @@ class ArmController(VelocityController):
         step after :meth:`reset`.
         """
         q = self._check_q(q)
-        if qd_measured is not None:
-            qd_meas = self._check_vec(qd_measured, "qd_measured")
-            if not self._seeded:
-                self._qd_prev = qd_meas
-        self._seeded = True
+        self._seed(qd_measured)
         if self.posture is None:
             self.posture = q.copy()
         goal = None if self._stopping else parse_target(target, twist)

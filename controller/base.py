@@ -17,7 +17,8 @@ class VelocityController:
     """Base of :class:`SingularityAwareController` and :class:`ArmController`.
 
     Subclasses set ``bounds`` (:class:`JointBounds`), ``barriers`` (with ``names``), ``qp``
-    (a QP backend), ``_qd_prev`` (the last command) and ``_stopping``.
+    (a QP backend), ``_qd_prev`` (the last command), ``_seeded`` and ``_stopping``, and
+    define ``_check_vec(x, name)``.
     """
 
     @staticmethod
@@ -29,6 +30,15 @@ class VelocityController:
         if not isinstance(config, ControllerConfig):
             raise ValueError(f"config must be a ControllerConfig, got {type(config).__name__}")
         return float(dt), config
+
+    def _seed(self, qd_measured) -> None:
+        """On the first step after a reset, the measured joint speeds (checked by the
+        subclass's ``_check_vec``) become the previous command of the acceleration bound."""
+        if qd_measured is not None:
+            qd_meas = self._check_vec(qd_measured, "qd_measured")
+            if not self._seeded:
+                self._qd_prev = qd_meas
+        self._seeded = True
 
     def stop(self) -> None:
         """From the next ``step`` on, decelerate to rest at the acceleration limits."""

@@ -189,11 +189,7 @@ class SingularityAwareController(VelocityController):
         command sequence the robot receives).
         """
         q = self._check_q(q)
-        if qd_measured is not None:
-            qd_meas = self._check_vec(qd_measured, "qd_measured")
-            if not self._seeded:
-                self._qd_prev = qd_meas
-        self._seeded = True
+        self._seed(qd_measured)
         goal = None if self._stopping else parse_target(target, twist)
         qd_prev = self._qd_prev
         lo, hi = self.bounds.compute(q, qd_prev)
