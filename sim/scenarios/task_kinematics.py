@@ -92,23 +92,27 @@ class ArmTaskKinematics:
         q[0] = max(-self.max_azimuth, min(self.max_azimuth, azimuth))
         return q
 
-    def _off_the_sets(self, q) -> bool:
+    def _off_the_sets(self, q, elbow_sin: float = 0.0) -> bool:
+        """At least the safe distances from every set, and ``elbow_sin`` from the elbow's."""
         m = panda_singularities.margins(q, self.robot)
         e, w, s = self._SAFE
-        return abs(float(m["elbow"])) >= e and abs(float(m["wrist"])) >= w and m["shoulder"] >= s
+        return (
+            abs(float(m["elbow"])) >= max(e, elbow_sin)
+            and abs(float(m["wrist"])) >= w
+            and m["shoulder"] >= s
+        )
 
     def nearest(self, flange_pose, q_ref) -> np.ndarray | None:
         return solve_nearest(flange_pose, self.robot, q_ref, accept=self._off_the_sets)
 
     def reachable(self, flange_pose, elbow_deg: float) -> bool:
+        """Some IK solution off the sets with the elbow at least ``elbow_deg`` from
+        stretched (searched from the posture facing the pose, three starts)."""
         p = np.asarray(flange_pose)[:3, 3]
-        min_sin = math.sin(math.radians(elbow_deg))
+        elbow_sin = math.sin(math.radians(elbow_deg))
 
         def ok(q) -> bool:
-            return (
-                self._off_the_sets(q)
-                and abs(float(panda_singularities.margins(q, self.robot)["elbow"])) >= min_sin
-            )
+            return self._off_the_sets(q, elbow_sin)
 
         q_ref = self.facing(math.atan2(p[1], p[0]))
         return solve_nearest(flange_pose, self.robot, q_ref, accept=ok, seeds=3) is not None
