@@ -8,9 +8,10 @@ Each ``step(q, target)`` solves, for the joint velocity command ``qd`` (n,) rad/
 
 with ``J`` (6, n) the TCP Jacobian, ``v_des`` the target's feed-forward twist plus a
 proportional correction of the pose error (as :class:`SingularityAwareController`), and the
-posture task in the null space of ``J``: ``N = I - J^T (J J^T + mu I)^-1 J`` projects onto
-the self-motions, ``qd_p = posture_gain (q_posture - q)`` pulls toward a rest posture
-without disturbing the TCP (redundancy resolution inside the same QP). A failed solve or
+posture task in the null space of ``J``: ``N = I - J^+ J = n n^T`` (J has rank 6, so its
+null space is the line of the unit vector ``n``) projects onto the self-motion, and
+``qd_p = posture_gain (q_posture - q)``, rate-limited, pulls toward a rest posture without
+disturbing the TCP (redundancy resolution inside the same QP). A failed solve or
 a solution that breaks a bound gives the maximal deceleration within the bounds.
 """
 
@@ -39,7 +40,17 @@ __all__ = ["ArmController"]
 _Q_TOL = 1e-6  # rad: measured q may sit this far outside the limits before it is an error
 _BOX_TOL = 1e-7  # rad/s: solver tolerance accepted on the box before clipping
 _ROW_TOL = 1e-7
-_MU = 1e-6  # m^2: regularisation of J J^T in the null-space projector
+
+
+def _null_vector(J: np.ndarray, minors: np.ndarray) -> np.ndarray:
+    """Unit vector spanning the null space of a rank-6 (6, 7) ``J``: the generalised cross
+    product of its rows, ``n_i = (-1)^i det(J without column i)`` (zero if J lost rank)."""
+    n = np.linalg.det(J[:, minors].transpose(1, 0, 2)) * _SIGNS
+    norm = math.sqrt(float(n @ n))
+    return n / norm if norm > 0.0 else n
+
+
+_SIGNS = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0])
 
 
 class ArmController(VelocityController):
@@ -87,7 +98,8 @@ class ArmController(VelocityController):
         rho2 = config.rot_weight_m**2
         self._w = np.array([1.0, 1.0, 1.0, rho2, rho2, rho2])
         self._reg = config.damping * np.eye(self.n)
-        self._eye_n, self._mu_eye6 = np.eye(self.n), _MU * np.eye(6)
+        # Column indices of the 6 x 6 minors of J (column i left out of row i).
+        self._minors = np.array([[c for c in range(self.n) if c != i] for i in range(self.n)])
         self._q_min = np.array(arm.q_min) - _Q_TOL
         self._q_max = np.array(arm.q_max) + _Q_TOL
         self._posture_fixed = None if posture is None else self._check_q(posture, "posture")
@@ -197,24 +209,25 @@ class ArmController(VelocityController):
         H = J.T @ WJ + self._reg
         f = -(WJ.T @ v_des)
         if self.posture_weight > 0.0:
-            N = self._eye_n - J.T @ np.linalg.solve(J @ J.T + self._mu_eye6, J)
-            u = N @ self._posture_velocity(q, N)
-            H += self.posture_weight * N
-            f -= self.posture_weight * u
+            n = _null_vector(J, self._minors)
+            s = self._posture_speed(q, n)
+            w = self.posture_weight
+            H += w * np.outer(n, n)  # N = n n^T: J has rank 6, its null space is a line
+            f -= (w * s) * n
         return H, f
 
-    def _posture_velocity(self, q: np.ndarray, N: np.ndarray) -> np.ndarray:
-        """The self-motion toward the posture (rad/s): ``N posture_gain (q_p - q)`` scaled as
-        a whole to half the speed limits, its change from the previous command's self-motion
-        to half the acceleration bound, so the box keeps it in the null space."""
-        u = N @ (self.posture_gain * (self.posture - q))
-        ratio = float(np.max(np.abs(u) / self._half_v))
-        if ratio > 1.0:
-            u = u / ratio
-        u_prev = N @ self._qd_prev
-        du = u - u_prev
-        ratio = float(np.max(np.abs(du) / self._half_a_dt))
-        return u_prev + du / ratio if ratio > 1.0 else u
+    def _posture_speed(self, q: np.ndarray, n: np.ndarray) -> float:
+        """Speed (rad/s) of the self-motion ``s n`` toward the posture: ``n . posture_gain
+        (q_p - q)``, cut so that ``s n`` stays within half the speed limits and changes
+        from the previous command's self-motion by at most half the acceleration bound, so
+        the box keeps it in the null space."""
+        s = self.posture_gain * float(n @ (self.posture - q))
+        an = np.abs(n)
+        s_max = 1.0 / float(np.max(an / self._half_v))
+        s = max(-s_max, min(s_max, s))
+        s_prev = float(n @ self._qd_prev)
+        ds_max = 1.0 / float(np.max(an / self._half_a_dt))
+        return s_prev + max(-ds_max, min(ds_max, s - s_prev))
 
     def _accept(self, x, lo, hi, G, h) -> np.ndarray | None:
         """``x`` clipped into the box, or ``None`` unless it is finite, inside the box to the
