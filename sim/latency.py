@@ -23,16 +23,17 @@ import models
 from models.arm import ArmParams
 from models.chain import ChainModel
 
+from .plant import PANDA_READY
+
 __all__ = ["LatencyRow", "reference_path", "run_latency_benchmark", "start_configuration"]
 
 Q_START = np.array([0.3, -1.3, 1.6, -1.9, -1.57, 0.2])
-#: The Panda's ready pose (rad), the start of its circle.
-Q_START_ARM = np.array([0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4])
 
 
 def start_configuration(robot: models.RobotParams | ArmParams) -> np.ndarray:
-    """Where the benchmark's circle starts (rad)."""
-    return Q_START_ARM.copy() if isinstance(robot, ArmParams) else Q_START.copy()
+    """Where the benchmark's circle starts (rad): :data:`Q_START` for a UR, the Panda's
+    ready pose (``sim.plant.PANDA_READY``) for the Panda."""
+    return np.array(PANDA_READY) if isinstance(robot, ArmParams) else Q_START.copy()
 
 
 @dataclass

@@ -20,6 +20,8 @@ from models.arm_ik import solve_nearest
 from models.chain import ChainModel
 from models.robots import RobotParams
 
+from ..plant import PANDA_READY
+
 __all__ = ["task_kinematics", "UrTaskKinematics", "ArmTaskKinematics"]
 
 
@@ -72,7 +74,7 @@ class ArmTaskKinematics:
     by at least twice the controller's thresholds (8 deg, 8 deg, 0.09 m)."""
 
     #: The ready pose (q1 = 0 faces +x); its q1 turns to face an azimuth.
-    HOME = np.array([0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4])
+    HOME = np.array(PANDA_READY)
     _SAFE = (math.sin(math.radians(8.0)), math.sin(math.radians(8.0)), 0.09)
 
     def __init__(self, arm: ArmParams):
