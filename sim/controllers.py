@@ -8,7 +8,7 @@ from models.robots import RobotParams
 
 from .baselines import DlsBaseline, MinkBaseline, ServoBaseline
 
-__all__ = ["CONTROLLERS", "make_controller", "resolve_names"]
+__all__ = ["CONTROLLERS", "make_controller", "resolve_names", "check_available"]
 
 #: Every controller name the CLI accepts ("spherify" is the default task formulation).
 CONTROLLERS = ("spherify", "spherify-decoupled", "spherify-tcp", "mink", "dls", "servo")
@@ -25,6 +25,17 @@ def resolve_names(names) -> list[str]:
     return list(dict.fromkeys(out))
 
 
+def check_available(names, robot: RobotParams | ArmParams) -> None:
+    """ValueError unless every resolved controller name runs on ``robot`` (the 7-DoF
+    controller has the "tcp" task only)."""
+    for name in names:
+        if isinstance(robot, ArmParams) and name == "spherify-decoupled":
+            raise ValueError(
+                f"controller {name} is not available for {robot.name}: the 7-DoF controller "
+                "has the 'tcp' task only"
+            )
+
+
 def make_controller(name: str, robot: RobotParams | ArmParams, dt: float, tcp_offset=None):
     """A controller with ``step(q, target_pose, twist=None) -> qd`` and ``reset(qd0=None)``.
 
@@ -36,9 +47,8 @@ def make_controller(name: str, robot: RobotParams | ArmParams, dt: float, tcp_of
     if name.startswith("spherify-"):
         task = name.split("-", 1)[1]
         cfg = controller.ControllerConfig(task=task, tcp_offset=tcp_offset)
+        check_available([name], robot)
         if isinstance(robot, ArmParams):
-            if task != "tcp":
-                raise ValueError(f"{name}: the 7-DoF controller has the 'tcp' task only")
             return controller.ArmController(robot, dt, cfg)
         return controller.SingularityAwareController(robot, dt, cfg)
     if name == "mink":

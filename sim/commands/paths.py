@@ -8,7 +8,7 @@ from tqdm import tqdm
 
 from models.arm import ArmParams
 from sim.cli import CliError
-from sim.controllers import CONTROLLERS, resolve_names
+from sim.controllers import CONTROLLERS, check_available, resolve_names
 from sim.scenarios.paths import PATH_NAMES, build_path, path_names, run_path
 
 from .common import add_output, add_robot, fmt, output_dir, robot_named, write_json
@@ -47,8 +47,7 @@ def run(args: argparse.Namespace) -> int:
     controllers = resolve_names(
         args.controller or (_ARM_DEFAULT_CONTROLLERS if arm else _DEFAULT_CONTROLLERS)
     )
-    if arm and "spherify-decoupled" in controllers:
-        raise CliError(f"--controller spherify-decoupled: not available for {robot.name}")
+    check_available(controllers, robot)
     out = output_dir(args.out)
     rows = []
     jobs = [(p, c) for p in names for c in controllers]

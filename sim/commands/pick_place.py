@@ -9,9 +9,8 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 from tqdm import tqdm
 
-from models.arm import ArmParams
 from sim.cli import CliError
-from sim.controllers import CONTROLLERS, resolve_names
+from sim.controllers import CONTROLLERS, check_available, resolve_names
 from sim.plots import plot_controllers, plot_run
 from sim.scenarios.pick_place import run_pick_place
 
@@ -147,8 +146,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--jobs must be at least 1, got {args.jobs}")
     out = output_dir(args.out)
     controllers = resolve_names(args.controller or ["spherify"])
-    if isinstance(robot_named(args.robot), ArmParams) and "spherify-decoupled" in controllers:
-        raise CliError(f"--controller spherify-decoupled: not available for {args.robot}")
+    robot = robot_named(args.robot)
+    check_available(controllers, robot)
     seeds = list(range(args.seed, args.seed + args.runs))
     runs, traces = run_cells(
         args.robot, controllers, seeds, args.objects, args.jobs, progress=not args.json
@@ -160,7 +159,7 @@ def run(args: argparse.Namespace) -> int:
             str(
                 plot_run(
                     trace,
-                    robot_named(args.robot),
+                    robot,
                     out / f"run_{name}.png",
                     f"{name}, seed {args.seed}",
                 )
