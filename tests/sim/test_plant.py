@@ -274,7 +274,13 @@ def test_grasp_carry_release_puts_the_box_where_the_tcp_left_it():
     over[2, 3] += 0.15
     q_over = _ik(plant, over, q_above)
     _move(plant, q_over, 3.0)
-    info = _move(plant, _ik(plant, place, q_over), 1.0)
+    _place_and_release(plant, box, _ik(plant, place, q_over), q_over, target)
+
+
+def _place_and_release(plant, box, q_place, q_over, target):
+    """Down to ``q_place`` holding ``box``, release, back up to ``q_over``: the box rests
+    where the TCP let it go, on ``target`` (pose (4, 4))."""
+    info = _move(plant, q_place, 1.0)
     assert plant.holding == box.name and info.dropped is None
     released_at = plant.tcp_pose
     plant.release()

@@ -12,7 +12,7 @@ from models.se3 import rot_z, rotation_error
 from sim import scene
 from sim.plant import HOME, PANDA_READY, home_configuration
 from tests.conftest import random_configs
-from tests.sim.test_plant import _move
+from tests.sim.test_plant import _move, _place_and_release
 
 CHAIN = models.ChainModel(PANDA)
 
@@ -176,16 +176,7 @@ def test_grasp_carry_release_puts_the_box_where_the_tcp_left_it():
     seed[6] = seed[0] - yaw
     q_over = _ik(plant, over, seed)
     _move(plant, q_over, 2.5)
-    info = _move(plant, _ik(plant, place, q_over), 1.0)
-    assert plant.holding == box.name and info.dropped is None
-    released_at = plant.tcp_pose
-    plant.release()
-    assert plant.holding is None
-    _move(plant, q_over, 0.5)
-    placed = plant.object_pose(box.name)
-    expected = released_at[:3, 3] - (0.0, 0.0, box.size[2] / 2 + 0.001)
-    assert np.linalg.norm(placed[:3, 3] - expected) < 0.01
-    assert np.linalg.norm(placed[:2, 3] - target[:2, 3]) < 0.01
+    _place_and_release(plant, box, _ik(plant, place, q_over), q_over, target)
 
 
 @pytest.mark.parametrize(
