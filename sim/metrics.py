@@ -38,9 +38,11 @@ class RunRecorder:
 
     def __init__(self, robot: RobotParams | ArmParams, dt: float):
         self.robot, self.dt = robot, dt
-        self._distances = (
-            self._arm_distances if isinstance(robot, ArmParams) else self._ur_distances
-        )
+        self._distances = self._ur_distances
+        if isinstance(robot, ArmParams):
+            self._distances = self._arm_distances
+            self._stretched = panda_singularities.elbow_angles(robot)[0]
+            self._shoulder = panda_singularities.ShoulderFactor(robot)
         self._v_max = np.array(robot.qd_max)
         self._a_max = np.array(robot.qdd_max)
         self._q_lo, self._q_hi = np.array(robot.q_min), np.array(robot.q_max)
@@ -103,9 +105,8 @@ class RunRecorder:
     def _arm_distances(self, q: np.ndarray) -> tuple[float, float, float]:
         """The same for the Panda's decoupled sets: elbow and wrist angles (rad), the
         shoulder factor ``sqrt(Sigma)`` (m)."""
-        m = panda_singularities.margins(q, self.robot)
-        angle = lambda s: abs(math.asin(max(-1.0, min(1.0, float(s)))))  # noqa: E731
-        return angle(m["elbow"]), angle(m["wrist"]), float(m["shoulder"])
+        elbow = _angle_to_pi_multiple(q[3] - self._stretched)
+        return elbow, _angle_to_pi_multiple(q[5]), self._shoulder(q.tolist())[0]
 
     @property
     def limit_violations(self) -> int:
