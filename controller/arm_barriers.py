@@ -24,9 +24,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from models import panda_singularities
-from models.arm import ArmParams
+from spherify.models import panda_singularities
+from spherify.models.arm import ArmParams
 
 from .config import BarrierConfig
 

@@ -20,9 +20,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from models.arm import ArmParams
-from models.chain_kinematics import ChainKinematics
+from spherify.models.arm import ArmParams
+from spherify.models.chain_kinematics import ChainKinematics
 
 from .arm_barriers import ArmBarrierSet
 from .base import VelocityController

@@ -32,9 +32,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from models import singularities
-from models.robots import RobotParams
+from spherify.models import singularities
+from spherify.models.robots import RobotParams
 
 from .config import BarrierConfig
 from .qp.base import INF

@@ -6,8 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from models.q2_curve import METHODS
+from spherify.models.q2_curve import METHODS
 
 __all__ = ["BarrierConfig", "ControllerConfig", "TASKS", "SOLVERS"]
 
@@ -116,7 +115,7 @@ class ControllerConfig:
         if not isinstance(self.barriers, BarrierConfig):
             raise ValueError("barriers must be a BarrierConfig")
         if self.tcp_offset is not None:
-            from models.validation import as_pose
+            from spherify.models.validation import as_pose
 
             T = as_pose(self.tcp_offset, name="tcp_offset")
             object.__setattr__(self, "tcp_offset", tuple(map(tuple, T)))

@@ -21,8 +21,7 @@ import math
 import struct
 
 import numpy as np
-
-from models.robots import RobotParams
+from spherify.models.robots import RobotParams
 
 from .barriers import BarrierSet
 from .base import VelocityController
@@ -332,7 +331,7 @@ class SingularityAwareController(VelocityController):
         if self._info is None:
             return ControllerStatus()
         qd, lo, hi, values, code, errors, solved, inside = self._info
-        from models.singularities import MARGIN_NAMES
+        from spherify.models.singularities import MARGIN_NAMES
 
         rows = (self._G, self._h) if solved else None  # the last step's rows are still there
         margins = dict(zip(MARGIN_NAMES, values))

@@ -2,7 +2,7 @@
 
 A mink user adds singularity avoidance with one more limit::
 
-    from controller.mink import SingularityLimit
+    from spherify.controller.mink import SingularityLimit
     limits = [mink.ConfigurationLimit(model), SingularityLimit(model, models.UR10E)]
     v = mink.solve_ik(configuration, tasks, dt, "daqp", limits=limits)
 
@@ -22,11 +22,10 @@ from dataclasses import replace
 
 import mink
 import numpy as np
-
-from models.arm import ArmParams
-from models.mjcf import JOINT_NAMES
-from models.mjcf import joint_names as models_joint_names
-from models.robots import RobotParams
+from spherify.models.arm import ArmParams
+from spherify.models.mjcf import JOINT_NAMES
+from spherify.models.mjcf import joint_names as models_joint_names
+from spherify.models.robots import RobotParams
 
 from .arm_barriers import ArmBarrierSet
 from .barriers import BarrierSet

@@ -15,8 +15,7 @@ import struct
 from math import cos, sin
 
 import numpy as np
-
-from models.robots import RobotParams
+from spherify.models.robots import RobotParams
 
 __all__ = ["UrKinematics", "KinematicState"]
 

@@ -19,10 +19,9 @@ import argparse
 import time
 
 import numpy as np
+from spherify.sim import Plant
 
-import controller
-import models
-from sim import Plant
+from spherify import controller, models
 
 DT = 0.002  # s: 500 Hz, UR's control rate
 

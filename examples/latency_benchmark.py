@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from sim.latency import format_rows, run_latency_benchmark
+from spherify.sim.latency import format_rows, run_latency_benchmark
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

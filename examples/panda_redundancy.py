@@ -13,10 +13,9 @@ import argparse
 import math
 
 import numpy as np
+from spherify.sim import Plant
 
-import controller
-import models
-from sim import Plant
+from spherify import controller, models
 
 DT = 0.002  # s
 

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import argparse
 
-import models
-from sim.controllers import CONTROLLERS
-from sim.scenarios.pick_place import run_pick_place
+from spherify.sim.controllers import CONTROLLERS
+from spherify.sim.scenarios.pick_place import run_pick_place
+
+from spherify import models
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

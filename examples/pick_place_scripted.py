@@ -17,11 +17,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from spherify.models.se3 import rot_z, rotation_error
+from spherify.sim import render
 
-import models
-import sim
-from models.se3 import rot_z, rotation_error
-from sim import render
+from spherify import models, sim
 
 BOX = "box_medium"
 TARGET = "target_b"

@@ -18,10 +18,9 @@ import argparse
 import time
 
 import numpy as np
+from spherify.sim import scene
 
-import models
-import sim
-from sim import scene
+from spherify import models, sim
 
 POSES = {
     "tool down": np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]),

@@ -1,7 +1,7 @@
 """MJCF (MuJoCo XML) of a UR e-Series arm, generated from its :class:`~models.RobotParams`,
 or of a general arm from its :class:`~models.ArmParams` (last section).
 
-Generating needs no MuJoCo (only :mod:`xml.etree`); ``python -m models.mjcf`` rewrites the
+Generating needs no MuJoCo (only :mod:`xml.etree`); ``python -m spherify.models.mjcf`` rewrites the
 committed ``models/mjcf/ur10e.xml`` and ``models/mjcf/panda.xml``.
 
 Kinematics. Body ``i`` (``shoulder_link`` ... ``wrist_3_link``) has the frame

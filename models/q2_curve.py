@@ -86,7 +86,7 @@ def psi_derivative(q3, robot: RobotParams = UR10E):
 
 @functools.lru_cache(maxsize=1)
 def _refit_table() -> dict:
-    text = resources.files("models").joinpath("data/q2_refit.json").read_text()
+    text = resources.files("spherify.models").joinpath("data/q2_refit.json").read_text()
     return json.loads(text)
 
 

@@ -14,9 +14,8 @@ import math
 from pathlib import Path
 
 import numpy as np
-
-from models.q2_curve import q2_singular
-from models.robots import ROBOTS
+from spherify.models.q2_curve import q2_singular
+from spherify.models.robots import ROBOTS
 
 DEGREE = 33
 SAMPLES = 20_001

@@ -15,12 +15,12 @@ __all__ = ["main", "CliError"]
 
 #: subcommand name -> module implementing it
 COMMANDS = {
-    "demo": "sim.commands.demo",
-    "study": "sim.commands.study",
-    "bench": "sim.commands.bench",
-    "bench-models": "sim.commands.bench_models",
-    "paths": "sim.commands.paths",
-    "pick-place": "sim.commands.pick_place",
+    "demo": "spherify.sim.commands.demo",
+    "study": "spherify.sim.commands.study",
+    "bench": "spherify.sim.commands.bench",
+    "bench-models": "spherify.sim.commands.bench_models",
+    "paths": "spherify.sim.commands.paths",
+    "pick-place": "spherify.sim.commands.pick_place",
 }
 
 

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import controller
-from models.arm import ArmParams
-from models.robots import RobotParams
+from spherify.models.arm import ArmParams
+from spherify.models.robots import RobotParams
+
+from spherify import controller
 
 from .baselines import DlsBaseline, MinkBaseline, ServoBaseline
 

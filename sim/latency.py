@@ -17,11 +17,10 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from spherify.models.arm import ArmParams
+from spherify.models.chain import ChainModel
 
-import controller
-import models
-from models.arm import ArmParams
-from models.chain import ChainModel
+from spherify import controller, models
 
 from .plant import PANDA_READY
 
@@ -67,7 +66,9 @@ def _contenders(robot, dt, include_mink: bool):
     out = []
     arm = isinstance(robot, ArmParams)
     for task in ("tcp",) if arm else ("tcp", "decoupled"):
-        solvers = ["daqp", "osqp"] + (["proxqp"] if controller.qp.proxqp_available() else [])
+        solvers = ["daqp", "osqp"] + (
+            ["proxqp"] if controller.qp.backend_available("proxqp") else []
+        )
         for solver in solvers:
             cfg = controller.ControllerConfig(task=task, solver=solver)
             if arm:
@@ -76,7 +77,7 @@ def _contenders(robot, dt, include_mink: bool):
                 ctl = controller.SingularityAwareController(robot, dt, cfg)
             out.append((f"spherify-{task} ({solver})", ctl.step, ctl))
     if include_mink:
-        from sim.baselines.mink_ik import MinkBaseline
+        from spherify.sim.baselines.mink_ik import MinkBaseline
 
         for solver in ("daqp", "osqp"):
             base = MinkBaseline(robot, dt, solver=solver)

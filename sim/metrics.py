@@ -15,10 +15,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from models import panda_singularities, singularities
-from models.arm import ArmParams
-from models.robots import RobotParams
+from spherify.models import panda_singularities, singularities
+from spherify.models.arm import ArmParams
+from spherify.models.robots import RobotParams
 
 __all__ = ["RunRecorder", "REL_TOL"]
 

@@ -30,11 +30,10 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-
-from models.arm import PANDA, ArmParams
-from models.mjcf import SERVO_BANDWIDTH, joint_names
-from models.robots import ROBOTS, UR10E, RobotParams
-from models.validation import as_pose
+from spherify.models.arm import PANDA, ArmParams
+from spherify.models.mjcf import SERVO_BANDWIDTH, joint_names
+from spherify.models.robots import ROBOTS, UR10E, RobotParams
+from spherify.models.validation import as_pose
 
 from .scene import CUP_GEOM, TOOL_BODY, Cell, cell_mjcf, pick_place_cell, weld_name
 

@@ -7,10 +7,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-
-from models import panda_singularities, singularities
-from models.arm import ArmParams
-from models.robots import RobotParams
+from spherify.models import panda_singularities, singularities
+from spherify.models.arm import ArmParams
+from spherify.models.robots import RobotParams
 
 __all__ = ["plot_run", "plot_controllers"]
 

@@ -28,9 +28,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-
-from models.arm import ArmParams
-from models.mjcf import (
+from spherify.models.arm import ArmParams
+from spherify.models.mjcf import (
     COLLISION_BITS,
     SERVO_BANDWIDTH,
     asset_path,
@@ -39,10 +38,10 @@ from models.mjcf import (
     pose_attrib,
     robot_tree,
 )
-from models.mjcf import fmt_number as _num
-from models.mjcf import fmt_vector as _vec
-from models.mjcf import sub_element as _sub
-from models.robots import UR10E, RobotParams
+from spherify.models.mjcf import fmt_number as _num
+from spherify.models.mjcf import fmt_vector as _vec
+from spherify.models.mjcf import sub_element as _sub
+from spherify.models.robots import UR10E, RobotParams
 
 __all__ = [
     "Box",

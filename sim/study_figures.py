@@ -14,12 +14,11 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-
-from models.decoupled import DecoupledModel
-from models.q2_curve import q2_singular
-from models.robots import UR10E, RobotParams
-from models.singularities import margins
-from models.study import POLY_TOL, poly_errors
+from spherify.models.decoupled import DecoupledModel
+from spherify.models.q2_curve import q2_singular
+from spherify.models.robots import UR10E, RobotParams
+from spherify.models.singularities import margins
+from spherify.models.study import POLY_TOL, poly_errors
 
 __all__ = ["FIGURES", "write_figures"]
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-import models
+from spherify import models
 
 
 @pytest.fixture(params=sorted(models.ROBOTS), ids=str)

@@ -2,18 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
-
 import numpy as np
+from proxsuite import proxqp
 
 from .base import INF, QPBackend
 
-__all__ = ["ProxqpBackend", "proxqp_available"]
-
-
-def proxqp_available() -> bool:
-    """Whether the optional ``proxsuite`` package is importable."""
-    return importlib.util.find_spec("proxsuite") is not None
+__all__ = ["ProxqpBackend"]
 
 
 class ProxqpBackend(QPBackend):
@@ -23,12 +17,6 @@ class ProxqpBackend(QPBackend):
 
     def __init__(self, n: int, m: int, eps: float = 1e-9):
         super().__init__(n, m)
-        if not proxqp_available():
-            raise ValueError(
-                "solver 'proxqp' needs the optional package proxsuite (pip install proxsuite)"
-            )
-        from proxsuite import proxqp
-
         self._proxqp = proxqp
         self._qp = proxqp.dense.QP(n, 0, m, True)
         self._qp.settings.eps_abs = eps

@@ -5,12 +5,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from controller.controller import rotation_error
-from controller.ur_kinematics import UrKinematics
-from models.arm import ArmParams
-from models.chain import ChainModel
-from models.robots import RobotParams
+from spherify.controller.controller import rotation_error
+from spherify.controller.ur_kinematics import UrKinematics
+from spherify.models.arm import ArmParams
+from spherify.models.chain import ChainModel
+from spherify.models.robots import RobotParams
 
 __all__ = ["TwistLaw", "scale_to_speed_limits"]
 

@@ -8,10 +8,9 @@ import mink
 import mujoco
 import numpy as np
 from qpsolvers.warnings import SparseConversionWarning
-
-from models.arm import ArmParams
-from models.mjcf import robot_mjcf
-from models.robots import RobotParams
+from spherify.models.arm import ArmParams
+from spherify.models.mjcf import robot_mjcf
+from spherify.models.robots import RobotParams
 
 __all__ = ["MinkBaseline"]
 

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-
-from models.arm import ArmParams
-from models.robots import RobotParams
+from spherify.models.arm import ArmParams
+from spherify.models.robots import RobotParams
 
 from .common import TwistLaw, scale_to_speed_limits
 

@@ -7,9 +7,8 @@ import argparse
 import time
 
 import numpy as np
-
-from sim.latency import format_rows, run_latency_benchmark
-from sim.scenarios.pick_place import run_pick_place
+from spherify.sim.latency import format_rows, run_latency_benchmark
+from spherify.sim.scenarios.pick_place import run_pick_place
 
 from .common import add_robot, robot_named, write_json
 

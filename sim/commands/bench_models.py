@@ -17,11 +17,11 @@ import platform
 import timeit
 
 import numpy as np
+from spherify.models import ik
+from spherify.models.singularities import margins_with_gradients
+from spherify.sim.cli import CliError
 
-import models
-from models import ik
-from models.singularities import margins_with_gradients
-from sim.cli import CliError
+from spherify import models
 
 HELP = "Time FK, Jacobians, singularity margins with gradients and IK (one config and a batch)."
 

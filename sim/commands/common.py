@@ -7,9 +7,9 @@ import json
 import math
 from pathlib import Path
 
-from models.arm import ARMS, ArmParams
-from models.robots import ROBOTS, UR10E, RobotParams
-from sim.cli import CliError
+from spherify.models.arm import ARMS, ArmParams
+from spherify.models.robots import ROBOTS, UR10E, RobotParams
+from spherify.sim.cli import CliError
 
 __all__ = ["add_robot", "robot_named", "add_output", "output_dir", "write_json", "fmt"]
 

@@ -6,10 +6,10 @@ from __future__ import annotations
 import argparse
 import time
 
-from sim.plots import plot_run
-from sim.render import Renderer, RenderError, write_gif
-from sim.scenarios.pick_place import run_pick_place
-from sim.scene import CAMERA
+from spherify.sim.plots import plot_run
+from spherify.sim.render import Renderer, RenderError, write_gif
+from spherify.sim.scenarios.pick_place import run_pick_place
+from spherify.sim.scene import CAMERA
 
 from .common import add_output, add_robot, output_dir, robot_named, write_json
 from .pick_place import format_table, summarize

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from spherify.models.arm import ArmParams
+from spherify.sim.cli import CliError
+from spherify.sim.controllers import CONTROLLERS, check_available, resolve_names
+from spherify.sim.scenarios.paths import PATH_NAMES, build_path, path_names, run_path
 from tqdm import tqdm
-
-from models.arm import ArmParams
-from sim.cli import CliError
-from sim.controllers import CONTROLLERS, check_available, resolve_names
-from sim.scenarios.paths import PATH_NAMES, build_path, path_names, run_path
 
 from .common import add_output, add_robot, fmt, output_dir, robot_named, write_json
 

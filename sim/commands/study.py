@@ -13,11 +13,18 @@ import json
 import time
 from pathlib import Path
 
-from models.robots import ROBOTS, UR10E
-from models.singularities import BANDS
-from models.study import BOUNDARY_TOL, PAPER, POLY_TOL, SHOULDER_TOL, StudyResult, run_study
-from sim.cli import CliError
-from sim.study_figures import write_figures
+from spherify.models.robots import ROBOTS, UR10E
+from spherify.models.singularities import BANDS
+from spherify.models.study import (
+    BOUNDARY_TOL,
+    PAPER,
+    POLY_TOL,
+    SHOULDER_TOL,
+    StudyResult,
+    run_study,
+)
+from spherify.sim.cli import CliError
+from spherify.sim.study_figures import write_figures
 
 __all__ = ["HELP", "add_arguments", "run", "format_report"]
 

@@ -12,8 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import ruckig
-
-from controller.controller import rotation_error
+from spherify.controller.controller import rotation_error
 
 from .reference import axis_angle_matrix
 

@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 import ruckig
-
-from controller.ur_kinematics import UrKinematics
-from models.arm import ArmParams
-from models.chain import ChainModel
-from models.robots import RobotParams
+from spherify.controller.ur_kinematics import UrKinematics
+from spherify.models.arm import ArmParams
+from spherify.models.chain import ChainModel
+from spherify.models.robots import RobotParams
 
 __all__ = ["JointMove"]
 

@@ -38,12 +38,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
+from spherify.models import ik
+from spherify.models.arm import ArmParams
+from spherify.models.chain import ChainModel
+from spherify.models.robots import RobotParams
 
-import models
-from models import ik
-from models.arm import ArmParams
-from models.chain import ChainModel
-from models.robots import RobotParams
+from spherify import models
 
 from ..controllers import make_controller
 from ..metrics import RunRecorder

@@ -40,10 +40,9 @@ from dataclasses import dataclass, field, replace
 import mujoco
 import numpy as np
 from scipy.optimize import brentq
-
-from models.arm import ArmParams
-from models.mjcf import link_names
-from models.robots import UR10E, RobotParams
+from spherify.models.arm import ArmParams
+from spherify.models.mjcf import link_names
+from spherify.models.robots import UR10E, RobotParams
 
 from ..controllers import make_controller, resolve_names
 from ..metrics import RunRecorder

@@ -5,9 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from controller.controller import rotation_error
-from models.se3 import rot_x
+from spherify.controller.controller import rotation_error
+from spherify.models.se3 import rot_x
 
 __all__ = ["WaypointPath", "axis_angle_matrix"]
 

@@ -13,12 +13,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from models import DHModel, ik, panda_singularities
-from models.arm import ArmParams
-from models.arm_ik import solve_nearest
-from models.chain import ChainModel
-from models.robots import RobotParams
+from spherify.models import DHModel, ik, panda_singularities
+from spherify.models.arm import ArmParams
+from spherify.models.arm_ik import solve_nearest
+from spherify.models.chain import ChainModel
+from spherify.models.robots import RobotParams
 
 from ..plant import PANDA_READY
 

@@ -3,10 +3,9 @@
 import math
 
 import numpy as np
+from spherify.models import singularities as S
 
-import controller
-import models
-from models import singularities as S
+from spherify import controller, models
 
 
 def angle_to_pi_multiple(x):

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from spherify.models import PANDA, get_arm, panda_singularities
+from spherify.models.chain import ChainModel
 
-import controller
-from models import PANDA, get_arm, panda_singularities
-from models.chain import ChainModel
+from spherify import controller
 
 from .helpers import assert_hard_limits
 
@@ -185,7 +185,8 @@ def test_smoothing_keeps_the_hard_bounds():
 
 
 @pytest.mark.parametrize(
-    "solver", ["osqp", "qpsolvers"] + (["proxqp"] if controller.qp.proxqp_available() else [])
+    "solver",
+    ["osqp", "qpsolvers"] + (["proxqp"] if controller.qp.backend_available("proxqp") else []),
 )
 def test_backends_agree_with_daqp(solver):
     target = CHAIN.fk(_deep(5, math.pi))

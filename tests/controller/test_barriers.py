@@ -4,11 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from spherify.models import singularities as S
+from spherify.models.q2_curve import q2_singular
 
-import controller
-import models
-from models import singularities as S
-from models.q2_curve import q2_singular
+from spherify import controller, models
 from tests.controller.helpers import (
     angle_to_pi_multiple,
     assert_hard_limits,

@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from spherify.controller.target import quat_to_matrix
 
-import controller
-import models
-from controller.target import quat_to_matrix
+from spherify import controller, models
 from tests.controller.helpers import assert_hard_limits, run_open_loop, tcp_error
 
 R = models.UR10E

@@ -6,11 +6,16 @@ import mink
 import mujoco
 import numpy as np
 import pytest
+from spherify.controller.mink import (
+    ElbowLimit,
+    Q2ModelLimit,
+    ShoulderLimit,
+    SingularityLimit,
+    WristLimit,
+)
+from spherify.models.mjcf import robot_mjcf
 
-import controller
-import models
-from controller.mink import ElbowLimit, Q2ModelLimit, ShoulderLimit, SingularityLimit, WristLimit
-from models.mjcf import robot_mjcf
+from spherify import controller, models
 from tests.controller.helpers import min_distances
 
 R = models.UR10E

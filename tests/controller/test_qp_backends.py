@@ -4,11 +4,10 @@ failure reported as None."""
 import numpy as np
 import pytest
 from scipy.optimize import minimize
+from spherify.controller.qp import backend_available, make_backend
+from spherify.controller.qp.base import INF
 
-from controller.qp import make_backend, proxqp_available
-from controller.qp.base import INF
-
-BACKENDS = ["daqp", "osqp", "qpsolvers"] + (["proxqp"] if proxqp_available() else [])
+BACKENDS = ["daqp", "osqp", "qpsolvers"] + (["proxqp"] if backend_available("proxqp") else [])
 
 
 def _slsqp(H, f, G, h, lb, ub):

@@ -1,10 +1,10 @@
 """The hot-path closed-form kinematics against models (DH chain and decoupled model)."""
 
 import numpy as np
+from spherify.controller.ur_kinematics import UrKinematics
+from spherify.models.se3 import rot_x, rot_z
 
-import models
-from controller.ur_kinematics import UrKinematics
-from models.se3 import rot_x, rot_z
+from spherify import models
 from tests.conftest import random_configs
 
 

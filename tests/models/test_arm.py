@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from spherify.models.arm import ARMS, PANDA, ArmParams, get_arm, ur_as_arm
 
-import models
-from models.arm import ARMS, PANDA, ArmParams, get_arm, ur_as_arm
+from spherify import models
 
 
 def test_panda_numbers_from_franka_docs():

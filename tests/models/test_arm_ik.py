@@ -4,10 +4,9 @@ import math
 
 import numpy as np
 import pytest
-
-from models import PANDA, panda_singularities
-from models.arm_ik import solve_nearest
-from models.chain import ChainModel
+from spherify.models import PANDA, panda_singularities
+from spherify.models.arm_ik import solve_nearest
+from spherify.models.chain import ChainModel
 
 CHAIN = ChainModel(PANDA)
 READY = np.array([0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4])

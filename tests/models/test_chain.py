@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from spherify.models.arm import PANDA, ur_as_arm
+from spherify.models.chain import ChainModel
+from spherify.models.se3 import rot_x, rot_z
 
-import models
-from models.arm import PANDA, ur_as_arm
-from models.chain import ChainModel
-from models.se3 import rot_x, rot_z
+from spherify import models
 from tests.conftest import random_configs
 
 

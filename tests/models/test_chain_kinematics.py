@@ -3,12 +3,11 @@ against MuJoCo in test_mjcf_arm.py), with a general TCP offset."""
 
 import numpy as np
 import pytest
-
-from models import PANDA, UR10E
-from models.arm import ur_as_arm
-from models.chain import ChainModel
-from models.chain_kinematics import ChainKinematics
-from models.se3 import rpy_matrix
+from spherify.models import PANDA, UR10E
+from spherify.models.arm import ur_as_arm
+from spherify.models.chain import ChainModel
+from spherify.models.chain_kinematics import ChainKinematics
+from spherify.models.se3 import rpy_matrix
 
 
 def test_pose_and_jacobian_equal_the_chain_model(rng):

@@ -7,12 +7,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import sympy as sp
+from spherify.models import panda_singularities as ps
+from spherify.models.arm import PANDA, ur_as_arm
+from spherify.models.chain import ChainModel
+from spherify.models.general_decoupled import GeneralDecoupledModel
 
-import models
-from models import panda_singularities as ps
-from models.arm import PANDA, ur_as_arm
-from models.chain import ChainModel
-from models.general_decoupled import GeneralDecoupledModel
+from spherify import models
 from tests.conftest import random_configs
 from tests.models.test_chain import fd_twist_jacobian
 

@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from spherify.models import ik
+from spherify.models.q2_curve import q2_singular
+from spherify.models.se3 import rot_z, rotation_error
 
-import models
-from models import ik
-from models.q2_curve import q2_singular
-from models.se3 import rot_z, rotation_error
+from spherify import models
 from tests.conftest import random_configs
 
 POSE_TOL = 1e-9

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from spherify.models.se3 import rot_z
 
-import models
-from models.se3 import rot_z
+from spherify import models
 from tests.conftest import random_configs
 
 

@@ -3,9 +3,9 @@
 import mujoco
 import numpy as np
 import pytest
+from spherify.models import mjcf
 
-import models
-from models import mjcf
+from spherify import models
 from tests.conftest import random_configs
 
 

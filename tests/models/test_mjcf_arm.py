@@ -6,11 +6,11 @@ import functools
 import mujoco
 import numpy as np
 import pytest
+from spherify.models import mjcf
+from spherify.models.arm import PANDA, ArmParams, ur_as_arm
+from spherify.models.se3 import rot_x, rot_z
 
-import models
-from models import mjcf
-from models.arm import PANDA, ArmParams, ur_as_arm
-from models.se3 import rot_x, rot_z
+from spherify import models
 from tests.conftest import random_configs
 
 ARMS = {"panda": PANDA, "ur5e_as_arm": ur_as_arm(models.UR5E)}
@@ -147,7 +147,7 @@ def test_ur_names_are_unchanged():
 
 
 def test_committed_panda_asset_is_the_generated_one():
-    # python -m models.mjcf rewrites it
+    # python -m spherify.models.mjcf rewrites it
     assert mjcf.asset_path("panda").read_text() == mjcf.robot_mjcf(PANDA)
 
 

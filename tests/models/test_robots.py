@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-import models
+from spherify import models
 
 
 def test_get_robot_by_name_and_constants():

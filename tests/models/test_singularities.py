@@ -4,10 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from spherify.models import singularities as S
+from spherify.models.q2_curve import PAPER_COEFFS, q2_singular, q2_singular_derivative
 
-import models
-from models import singularities as S
-from models.q2_curve import PAPER_COEFFS, q2_singular, q2_singular_derivative
+from spherify import models
 from tests.conftest import random_configs
 
 

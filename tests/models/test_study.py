@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
+from spherify.models import study
+from spherify.models.q2_curve import PAPER_COEFFS
 
-import models
-from models import study
-from models.q2_curve import PAPER_COEFFS
+from spherify import models
 from tests.conftest import random_configs
 
 N = 10_000

@@ -2,7 +2,7 @@
 
 import json
 
-from sim.cli import main
+from spherify.sim.cli import main
 
 ROW_NAMES = (
     "DHModel.fk",

@@ -5,11 +5,11 @@ import json
 
 import numpy as np
 import pytest
+from spherify.models import singularities as S
+from spherify.sim.cli import main
+from spherify.sim.scenarios.paths import PATH_NAMES, build_path, run_path
 
-import models
-from models import singularities as S
-from sim.cli import main
-from sim.scenarios.paths import PATH_NAMES, build_path, run_path
+from spherify import models
 
 R = models.UR10E
 

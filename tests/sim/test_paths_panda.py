@@ -6,11 +6,10 @@ import json
 
 import numpy as np
 import pytest
-
-from models import PANDA
-from models.chain import ChainModel
-from sim.cli import main
-from sim.scenarios.paths import ARM_PATH_NAMES, build_path, run_path
+from spherify.models import PANDA
+from spherify.models.chain import ChainModel
+from spherify.sim.cli import main
+from spherify.sim.scenarios.paths import ARM_PATH_NAMES, build_path, run_path
 
 CHAIN = ChainModel(PANDA)
 

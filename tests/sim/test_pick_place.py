@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from spherify.sim.cli import main
+from spherify.sim.scenarios.pick_place import generate_tasks, run_pick_place
 
-import models
-from sim.cli import main
-from sim.scenarios.pick_place import generate_tasks, run_pick_place
+from spherify import models
 
 
 def test_generator_makes_the_hard_transfers():

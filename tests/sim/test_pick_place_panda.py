@@ -4,9 +4,9 @@ for it, and our controller places every box without a band entry or a limit viol
 import json
 import math
 
-from models import PANDA
-from sim.cli import main
-from sim.scenarios.pick_place import generate_tasks, run_pick_place
+from spherify.models import PANDA
+from spherify.sim.cli import main
+from spherify.sim.scenarios.pick_place import generate_tasks, run_pick_place
 
 
 def test_cells_stay_where_the_panda_turns():

@@ -9,12 +9,11 @@ import textwrap
 
 import numpy as np
 import pytest
+from spherify.models import mjcf
+from spherify.models.se3 import rot_z, rotation_error
+from spherify.sim import render, scene
 
-import models
-import sim
-from models import mjcf
-from models.se3 import rot_z, rotation_error
-from sim import render, scene
+from spherify import models, sim
 from tests.conftest import random_configs
 
 HOME = np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0])
@@ -315,8 +314,8 @@ _RENDER_SCRIPT = textwrap.dedent(
     import sys
     import numpy as np
     {patch}
-    import sim
-    from sim import render
+    from spherify import sim
+    from spherify.sim import render
     plant = sim.Plant.ur10e()
     plant.step(np.zeros(6))  # the physics works whatever the GL backend
     try:

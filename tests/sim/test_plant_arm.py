@@ -4,13 +4,12 @@ import math
 
 import numpy as np
 import pytest
+from spherify.models.arm import PANDA, ur_as_arm
+from spherify.models.se3 import rot_z, rotation_error
+from spherify.sim import scene
+from spherify.sim.plant import HOME, PANDA_READY, home_configuration
 
-import models
-import sim
-from models.arm import PANDA, ur_as_arm
-from models.se3 import rot_z, rotation_error
-from sim import scene
-from sim.plant import HOME, PANDA_READY, home_configuration
+from spherify import models, sim
 from tests.conftest import random_configs
 from tests.sim.test_plant import _move, _place_and_release
 

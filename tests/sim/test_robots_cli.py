@@ -13,8 +13,7 @@ import json
 import math
 
 import pytest
-
-from sim.cli import main
+from spherify.sim.cli import main
 
 MODELS = ("ur3e", "ur5e", "ur16e", "ur20", "ur30")
 

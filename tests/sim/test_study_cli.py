@@ -4,10 +4,9 @@ import argparse
 import json
 
 import pytest
-
-from sim.cli import CliError
-from sim.commands import study as study_cmd
-from sim.study_figures import FIGURES
+from spherify.sim.cli import CliError
+from spherify.sim.commands import study as study_cmd
+from spherify.sim.study_figures import FIGURES
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 STAT_KEYS = {"match_pct", "mean", "std", "max", "min"}
