@@ -1,24 +1,25 @@
-"""spherify.controller: the singularity-aware QP velocity controller (no MuJoCo import)."""
+"""spherify.controller: the singularity-aware QP velocity controller (no MuJoCo import).
 
-from .arm_barriers import ARM_BARRIER_NAMES, ArmBarrierSet
-from .arm_controller import ArmController
-from .barriers import BARRIER_NAMES, BarrierSet
+One controller for every arm (:class:`SingularityAwareController`); its barrier rows come
+from the singular sets of the arm's family (:mod:`controller.barriers`), its objective from
+task objects (:mod:`controller.tasks`). ``spherify.controller.mink`` (the barriers as mink
+limits) needs the ``[mink]`` extra and is not imported here.
+"""
+
+from .barriers import BarrierSet, Constraint
 from .config import BarrierConfig, ControllerConfig
-from .controller import SingularityAwareController, rotation_error
-from .status import ControllerStatus
+from .controller import SingularityAwareController
+from .status import ControllerStatus, StatusCode
 from .target import Target, as_target
 
 __all__ = [
     "SingularityAwareController",
-    "ArmController",
-    "ArmBarrierSet",
-    "ARM_BARRIER_NAMES",
     "ControllerConfig",
     "BarrierConfig",
     "ControllerStatus",
+    "StatusCode",
     "Target",
     "as_target",
-    "rotation_error",
     "BarrierSet",
-    "BARRIER_NAMES",
+    "Constraint",
 ]

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from spherify.models.q2_curve import METHODS
 
 __all__ = ["BarrierConfig", "ControllerConfig", "TASKS", "SOLVERS"]

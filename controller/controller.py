@@ -1,15 +1,15 @@
-"""``SingularityAwareController``: QP differential IK with closed-form singularity barriers.
+"""``SingularityAwareController``: QP differential IK with closed-form singularity barriers,
+one implementation for every arm (n joints; the arm's family supplies the mathematics).
 
 Each ``step(q, target)`` solves, for the joint velocity command ``qd`` (rad/s),
 
-    min  1/2 |J qd - v_des|^2_W + 1/2 damping |qd|^2
+    min  1/2 |J qd - v_des|^2_W + 1/2 damping |qd|^2  [+ the posture task, n = 7]
     s.t. lo <= qd <= hi                 (joint position / velocity / acceleration, joint_bounds)
          G qd <= h                      (singularity barriers, barriers)
 
-where ``v_des`` is the target's feed-forward twist plus a proportional correction of the
-pose error, and ``J`` is the TCP Jacobian (task "tcp") or the paper's block Jacobian of
-(B, orientation) (task "decoupled", Eq. 10). The solution is checked against every bound
-and row; a failed solve or check gives the maximal deceleration within the bounds instead.
+where ``J`` and ``v_des`` come from the task (:mod:`controller.tasks`: "tcp" for every
+family, "decoupled" for the UR family, paper Eq. 10). The solution is checked against every
+bound and row; a failed solve or check gives the maximal deceleration within the bounds.
 
 The step works on Python floats and builds numpy arrays only for the QP (a numpy call costs
 about a microsecond, a float operation tens of nanoseconds).
@@ -21,237 +21,244 @@ import math
 import struct
 
 import numpy as np
+
 from spherify.models.robots import RobotParams
 
 from .barriers import BarrierSet
-from .base import VelocityController
 from .config import ControllerConfig
 from .joint_bounds import JointBounds
 from .qp import make_backend
-from .qp.base import INF
 from .smoothing import JerkLimiter
-from .status import ControllerStatus
-from .target import Target, parse_target
-from .ur_kinematics import UrKinematics
+from .status import ControllerStatus, StatusCode
+from .target import parse_target
+from .tasks import PostureTask, make_task
 
-__all__ = ["SingularityAwareController", "rotation_error"]
+__all__ = ["SingularityAwareController"]
 
 _Q_TOL = 1e-6  # rad: measured q may sit this far outside the limits before it is an error
 _BOX_TOL = 1e-7  # rad/s: solver tolerance accepted on the box before clipping
 _ROW_TOL = 1e-7  # rad/s (the rows are scaled as joint-space speeds times |grad|)
-# Python floats into the reused float64 buffers (struct is the cheapest copy).
-_PACK_18 = struct.Struct("18d").pack_into
-_PACK_42 = struct.Struct("42d").pack_into
 
 
-def rotation_error(R_target, R) -> tuple[float, float, float]:
-    """Rotation vector (rad, base frame) of ``R_target R^T``: the angular error to close."""
-    return _rotation_vector((R_target @ R.T).tolist())
+def _number(value, name: str, *, minimum: float = 0.0, strict: bool = False) -> float:
+    """``value`` as a finite float >= ``minimum`` (> with ``strict``), or a ValueError."""
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if ok and math.isfinite(value) and (value > minimum if strict else value >= minimum):
+        return float(value)
+    relation = ">" if strict else ">="
+    raise ValueError(f"{name} must be a finite number {relation} {minimum:g}, got {value!r}")
 
 
-def _rotation_vector(E: list) -> tuple[float, float, float]:
-    """Rotation vector (rad) of the rotation ``E`` (3 rows of 3 floats)."""
-    (e00, e01, e02), (e10, e11, e12), (e20, e21, e22) = E
-    vx = 0.5 * (e21 - e12)
-    vy = 0.5 * (e02 - e20)
-    vz = 0.5 * (e10 - e01)
-    s = math.sqrt(vx * vx + vy * vy + vz * vz)
-    c = 0.5 * (e00 + e11 + e22 - 1.0)
-    angle = math.atan2(s, c)
-    if s > 1e-6 or c > 0.0:
-        k = angle / s if s > 1e-12 else 1.0
-        return vx * k, vy * k, vz * k
-    # Half a turn: the axis is the column of (E + I) / 2 with the largest norm.
-    B = [
-        [0.5 * (v + (1.0 if i == j else 0.0)) for j, v in enumerate(row)] for i, row in enumerate(E)
-    ]
-    i = max(range(3), key=lambda n: B[n][n])
-    scale = math.sqrt(max(B[i][i], 1e-300))
-    return tuple(B[n][i] / scale * angle for n in range(3))
-
-
-def _clip_norm(x: float, y: float, z: float, limit: float):
-    """``(x, y, z)`` scaled down to the norm ``limit`` if it is longer."""
-    n = math.sqrt(x * x + y * y + z * z)
-    if n > limit:
-        k = limit / n
-        return x * k, y * k, z * k
-    return x, y, z
-
-
-class SingularityAwareController(VelocityController):
+class SingularityAwareController:
     """Velocity controller that tracks a TCP target and never enters a singular band.
 
-    ``robot``: a :class:`models.RobotParams`; ``dt`` (s): the control period;
-    ``config``: a :class:`ControllerConfig`. Call :meth:`step` once per period.
+    ``robot``: a :class:`models.RobotParams` of a known family; ``dt`` (s): the control
+    period; ``config``: a :class:`ControllerConfig` (its task must be one of
+    ``robot.family.tasks``). For a 7-joint arm a posture task resolves the redundancy:
+    ``posture`` (n,) rad, the rest posture (default: the configuration of the first step
+    after :meth:`reset`); ``posture_gain`` (1/s) and ``posture_weight`` (m^2/rad^2, against
+    the TCP task's unit weight) shape its pull. Call :meth:`step` once per period.
     """
 
     def __init__(
-        self, robot: RobotParams, dt: float = 0.002, config: ControllerConfig | None = None
+        self,
+        robot: RobotParams,
+        dt: float = 0.002,
+        config: ControllerConfig | None = None,
+        *,
+        posture=None,
+        posture_gain: float = 2.0,
+        posture_weight: float = 0.05,
     ):
         if not isinstance(robot, RobotParams):
             raise ValueError(f"robot must be a models.RobotParams, got {type(robot).__name__}")
-        dt, config = self._checked_settings(dt, config)
-        self.robot, self.dt, self.config = robot, dt, config
-        self._decoupled = config.task == "decoupled"
-        self.kinematics = UrKinematics(robot, config.tcp_offset_matrix())
+        dt = _number(dt, "dt (s)", strict=True)
+        config = ControllerConfig() if config is None else config
+        if not isinstance(config, ControllerConfig):
+            raise ValueError(f"config must be a ControllerConfig, got {type(config).__name__}")
+        family = robot.family
+        if config.task not in family.tasks:
+            raise ValueError(
+                f"config.task must be one of {family.tasks} for {robot.name}, got {config.task!r}"
+            )
+        self.robot, self.dt, self.config, self.n = robot, dt, config, robot.dof
+        n = self.n
+        self.kinematics = family.float_kinematics(robot, config.tcp_offset_matrix())
+        self.task = make_task(config.task, self.kinematics, config)
         self.bounds = JointBounds(
-            robot, self.dt, math.radians(config.joint_margin_deg), config.speed_scale
+            robot, dt, math.radians(config.joint_margin_deg), config.speed_scale
         )
-        self.barriers = BarrierSet(robot, config.barriers, self.dt, config.guards_q2_model)
-        m = self.barriers.m
-        self.qp = make_backend(config.solver, 6, m, config.qpsolvers_solver)
+        self.barriers = BarrierSet(robot, config.barriers, dt, config.guards_q2_model)
+        self.qp = make_backend(config.solver, n, self.barriers.m, config.qpsolvers_solver)
+        self.posture_task = None
+        if n > 6:
+            self.posture_task = PostureTask(
+                n,
+                self.bounds.v_max,
+                robot.qdd_max,
+                dt,
+                _number(posture_gain, "posture_gain"),
+                _number(posture_weight, "posture_weight"),
+            )
         rho2 = config.rot_weight_m**2
-        # The task weight W = diag(1, 1, 1, rho2, rho2, rho2), as a full (6, 6) factor for J.
-        self._w = np.repeat([[1.0], [1.0], [1.0], [rho2], [rho2], [rho2]], 6, axis=1)
-        self._reg = config.damping * np.eye(6)
-        # QP data, rewritten in place each step: the task Jacobian J (6, 6) and -v_des (6,)
+        # The task weight W = diag(1, 1, 1, rho2, rho2, rho2), as a full (6, n) factor for J.
+        self._w = np.repeat([[1.0], [1.0], [1.0], [rho2], [rho2], [rho2]], n, axis=1)
+        self._reg = config.damping * np.eye(n)
+        # QP data, rewritten in place each step: the task Jacobian J (6, n) and -v_des (6,)
         # share one buffer (one copy from Python floats); H = J^T W J + reg, f = -(W J)^T v.
         # The transposed views are made once (a view costs as much as a small product).
-        self._Jv = np.empty(42)
-        self._J, self._neg_v = self._Jv[:36].reshape(6, 6), self._Jv[36:]
-        self._WJ = np.empty((6, 6))
+        self._Jv = np.empty(6 * n + 6)
+        self._J, self._neg_v = self._Jv[: 6 * n].reshape(6, n), self._Jv[6 * n :]
+        self._pack_Jv = struct.Struct(f"{6 * n + 6}d").pack_into
+        self._WJ = np.empty((6, n))
         self._JT, self._WJT = self._J.T, self._WJ.T
-        self._H, self._f = np.empty((6, 6)), np.empty(6)
-        # The target and the TCP rotations (row-major), for E = R_target R^T.
-        self._rotations = np.empty(18)
-        self._R_target = self._rotations[:9].reshape(3, 3)
-        self._RT = self._rotations[9:].reshape(3, 3).T
-        # The barrier rows G qd <= h (h: m floats); a row of G is written only when it
-        # changes, and the QP backend is told when G is the same as in its last solve.
-        self._G = np.zeros((m, 6))
-        self._h = [INF] * m
-        self._rows = [None] * m  # the row last written to G (6 floats), None when off
-        self._G_changed = True
+        self._H, self._f = np.empty((n, n)), np.empty(n)
         self._q_min = tuple(v - _Q_TOL for v in robot.q_min)
         self._q_max = tuple(v + _Q_TOL for v in robot.q_max)
+        self._posture_fixed = None if posture is None else self._check_q(posture, "posture")
         self._smoother = (
-            JerkLimiter(6, self.dt, robot.qdd_max, config.max_jerk) if config.smoothing else None
+            JerkLimiter(n, dt, robot.qdd_max, config.max_jerk) if config.smoothing else None
         )
         self.reset()
 
     # -- state ---------------------------------------------------------------------------
     def reset(self, qd0=None) -> None:
         """Forget the previous command; ``qd0`` (rad/s) seeds the acceleration bound."""
-        self._qd_prev = [0.0] * 6 if qd0 is None else self._check_vec(qd0, "qd0")
+        self._qd_prev = [0.0] * self.n if qd0 is None else self._check_vec(qd0, "qd0")
         self._seeded = qd0 is not None
         self._stopping = False
         self._info = None
+        self.posture = self._posture_fixed
         self.barriers.reset()
         if self._smoother is not None:
             self._smoother.reset(self._qd_prev)
 
+    def set_posture(self, q) -> None:
+        """Rest posture (n,) rad of the null-space task from now on (until :meth:`reset`)."""
+        if self.posture_task is None:
+            raise ValueError(f"{self.robot.name} has no null space: set_posture needs n = 7")
+        self.posture = self._check_q(q, "posture")
+
+    def stop(self) -> None:
+        """From the next ``step`` on, decelerate to rest at the acceleration limits."""
+        self._stopping = True
+
+    def resume(self) -> None:
+        """Leave the stop mode of :meth:`stop`; tracking restarts from the current command."""
+        self._stopping = False
+
+    @property
+    def last_command(self) -> np.ndarray:
+        """The last command returned by ``step`` (rad/s)."""
+        return np.array(self._qd_prev, dtype=float)
+
     # -- input checks --------------------------------------------------------------------
-    @staticmethod
-    def _check_vec(x, name: str) -> list:
-        """``x`` as 6 finite floats, or a ValueError naming ``name``."""
+    def _check_vec(self, x, name: str) -> list:
+        """``x`` as n finite floats, or a ValueError naming ``name``."""
+        n = self.n
         try:
             arr = np.asarray(x, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name} must be 6 numbers, got {type(x).__name__}") from exc
-        if arr.shape != (6,):
-            raise ValueError(f"{name} must have shape (6,), got {arr.shape}")
+            raise ValueError(f"{name} must be {n} numbers, got {type(x).__name__}") from exc
+        if arr.shape != (n,):
+            raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
         values = arr.tolist()
         # A finite sum means finite entries; an overflowing one is checked entry by entry.
         if not math.isfinite(sum(values)) and not np.isfinite(arr).all():
             raise ValueError(f"{name} must be finite (no NaN or inf), got {arr}")
         return values
 
-    def _check_q(self, q) -> list:
-        """``q`` as 6 floats inside the joint limits (to 1e-6 rad), or a ValueError."""
+    def _check_q(self, q, name: str = "q") -> list:
+        """``q`` as n floats inside the joint limits (to 1e-6 rad), or a ValueError."""
         try:
             arr = np.asarray(q, dtype=float)
         except (TypeError, ValueError):
             arr = None
-        if arr is not None and arr.shape == (6,):
+        if arr is not None and arr.shape == (self.n,):
             values = arr.tolist()
             for x, a, b in zip(values, self._q_min, self._q_max):
                 if not a <= x <= b:  # NaN fails too
                     break
             else:
                 return values  # inside the limits, so finite
-        values = self._check_vec(q, "q")  # the shape and finiteness errors come first
+        values = self._check_vec(q, name)  # the shape and finiteness errors come first
         raise ValueError(
-            f"q is outside the joint limits of {self.robot.name}: "
+            f"{name} is outside the joint limits of {self.robot.name}: "
             f"{np.round(np.array(values), 6).tolist()}"
         )
 
+    def _seed(self, qd_measured) -> None:
+        """On the first step after a reset, the measured joint speeds become the previous
+        command of the acceleration bound."""
+        if qd_measured is not None:
+            qd_meas = self._check_vec(qd_measured, "qd_measured")
+            if not self._seeded:
+                self._qd_prev = qd_meas
+        self._seeded = True
+
     # -- the control step ----------------------------------------------------------------
     def step(self, q, target, qd_measured=None, twist=None) -> np.ndarray:
-        """Joint velocity command (6,) rad/s for the next period.
+        """Joint velocity command (n,) rad/s for the next period.
 
-        ``q`` (6,) rad: measured joint angles. ``target``: TCP pose in the base frame, a
+        ``q`` (n,) rad: measured joint angles. ``target``: TCP pose in the base frame, a
         4x4 matrix, a ``(position, quaternion_wxyz)`` pair or a :class:`Target`; ``twist``
-        (6,) [m/s; rad/s]: optional feed-forward of the reference. ``qd_measured`` (6,)
+        (6,) [m/s; rad/s]: optional feed-forward of the reference. ``qd_measured`` (n,)
         rad/s: seeds the acceleration bound on the first step after :meth:`reset`;
         afterwards the previous command is the reference (the limit applies to the
         command sequence the robot receives).
         """
         q = self._check_q(q)
         self._seed(qd_measured)
+        if self.posture is None and self.posture_task is not None:
+            self.posture = q
         goal = None if self._stopping else parse_target(target, twist)
         qd_prev = self._qd_prev
         lo, hi = self.bounds.compute(q, qd_prev)
-        values, grads = self.barriers.margins(q)
 
         if goal is None:
             qd = [min(max(0.0, a), b) for a, b in zip(lo, hi)]
-            code = "stopped" if not any(qd) else "stopping"
-            self._finish(qd, lo, hi, values, code, None, False, ())
+            code = StatusCode.STOPPED if not any(qd) else StatusCode.STOPPING
+            self._finish(q, qd, lo, hi, code, None, False, ())
             return np.array(qd)
 
-        neg_v, J, errors = self._task(q, goal)
-        H, f = self._objective(J, neg_v)
-        on, inside = self.barriers.rows(q, values, grads, qd_prev, self._task_velocity)
-        self._write_rows(on)
-        G, h = self._G, self._h
-        x = self.qp.solve(H, f, G, h, lo, hi, not self._G_changed)
-        self._G_changed = False
-        qd = None if x is None else self._accept(x, lo, hi, on)
+        neg_v, J, errors = self.task.evaluate(q, goal)
+        H, f = self._objective(J, neg_v, q)
+        G, h, inside, same_G = self.barriers.rows(q, qd_prev, self._task_velocity)
+        x = self.qp.solve(H, f, G, h, lo, hi, same_G)
+        qd = None if x is None else self._accept(x, lo, hi)
         if qd is None:
-            code = "fallback"
+            code = StatusCode.FALLBACK
             qd = [min(max(0.0, a), b) for a, b in zip(lo, hi)]
             x = np.array(qd)
         else:
-            code = "tracking"
+            code = StatusCode.TRACKING
         if self._smoother is not None:
             x = self._smoother.step_within(
                 x, np.array(lo), np.array(hi), G, np.array(h), self._qd_prev, _ROW_TOL
             )
             qd = x.tolist()
-        self._finish(qd, lo, hi, values, code, errors, True, inside)
+        self._finish(q, qd, lo, hi, code, errors, True, inside)
         return x
 
-    def _objective(self, J: tuple, neg_v: tuple):
-        """``H = J^T W J + damping I`` (6, 6) and ``f = -(W J)^T v_des`` (6,), from the task
-        Jacobian (36 floats, row-major) and ``-v_des`` (6 floats), in the reused buffers."""
-        _PACK_42(self._Jv, 0, *J, *neg_v)
+    def _objective(self, J: list, neg_v: tuple, q: list):
+        """``H = J^T W J + damping I`` (n, n) and ``f = -(W J)^T v_des`` (n,), from the task
+        Jacobian (6 n floats, row-major) and ``-v_des`` (6 floats), in the reused buffers;
+        plus the posture task of a 7-joint arm."""
+        self._pack_Jv(self._Jv, 0, *J, *neg_v)
         WJ, H, f = self._WJ, self._H, self._f
         np.multiply(self._J, self._w, out=WJ)
         self._JT.dot(WJ, out=H)  # ndarray.dot: the same BLAS product as @, less overhead
         H += self._reg
         self._WJT.dot(self._neg_v, out=f)
+        if self.posture_task is not None and self.posture_task.weight > 0.0:
+            self.posture_task.add(H, f, self._J, q, self.posture, self._qd_prev)
         return H, f
 
     def _task_velocity(self) -> np.ndarray:
         """The unconstrained task velocity (rad/s) of this step's ``H`` and ``f``."""
         return np.linalg.solve(self._H, -self._f)
 
-    def _write_rows(self, on: list) -> None:
-        """Set the barrier rows ``G``, ``h`` to the rows of ``on``, every other one off."""
-        G, h, rows = self._G, self._h, self._rows
-        for k, row, bound, _ in on:
-            if rows[k] != row:
-                G[k] = rows[k] = row
-                self._G_changed = True
-            h[k] = bound
-        if len(on) != len(rows) - rows.count(None):  # a row went off
-            for k in set(range(len(rows))) - {k for k, _, _, _ in on}:
-                if rows[k] is not None:
-                    G[k], h[k], rows[k] = 0.0, INF, None
-                    self._G_changed = True
-
-    def _accept(self, x: np.ndarray, lo: list, hi: list, on: list) -> list | None:
+    def _accept(self, x: np.ndarray, lo: list, hi: list) -> list | None:
         """The QP solution ``x`` clipped into the box (in place; also returned as floats), or
         ``None`` unless it is finite, inside the box to the solver's tolerance and meets
         every barrier row (NaN fails too)."""
@@ -262,16 +269,15 @@ class SingularityAwareController(VelocityController):
                 return None
             v = a if a > v else v  # min(max(x, lo), hi)
             qd.append(b if b < v else v)
-        # Rows that are off (h = 1e20) hold for any x inside the box. An elbow or wrist row
-        # has one entry, +-1: its product is exact in floats; the others take numpy's, as
-        # the solvers' rows do.
+        # Rows that are off hold for any x inside the box. An angle set's row has one entry,
+        # +-1: its product is exact in floats; the others take numpy's, as the solvers' do.
         Gx = None
-        for k, row, bound, joint in on:
+        for k, row, bound, joint in self.barriers.on:
             if joint is not None:
                 gx = row[joint] * xs[joint]
             else:
                 if Gx is None:
-                    Gx = self._G.dot(x).tolist()
+                    Gx = self.barriers.G.dot(x).tolist()
                 gx = Gx[k]
             if not gx - bound <= _ROW_TOL:
                 return None
@@ -279,50 +285,9 @@ class SingularityAwareController(VelocityController):
             x[:] = qd
         return qd
 
-    def _finish(self, qd, lo, hi, values, code, errors, solved, inside) -> None:
+    def _finish(self, q, qd, lo, hi, code, errors, solved, inside) -> None:
         self._qd_prev = qd
-        self._info = (qd, lo, hi, values, code, errors, solved, inside)
-
-    def _task(self, q: list, goal: tuple):
-        """``-v_des`` (6 floats: the desired task twist, negated), the task Jacobian (36
-        floats, row-major) and the TCP errors for the parsed target ``goal`` (see
-        :func:`parse_target`)."""
-        cfg = self.config
-        p, R, J, B, z4 = self.kinematics.floats(q, self._decoupled)
-        tp, tR, tw = goal
-        # E = R_target R^T with numpy's product: BLAS fuses multiply-adds, which Python
-        # floats cannot reproduce bit for bit (the same holds for H, f and |n x z6|).
-        _PACK_18(self._rotations, 0, *tR, *R)
-        ex, ey, ez = _rotation_vector(self._R_target.dot(self._RT).tolist())
-        dx, dy, dz = tp[0] - p[0], tp[1] - p[1], tp[2] - p[2]
-        errors = ((dx, dy, dz), math.sqrt(ex * ex + ey * ey + ez * ez))
-        if self._decoupled:
-            bx, by, bz = self.kinematics.decoupling_point(tp, tR, q[0], q[4], z4)
-            dx, dy, dz = bx - B[0], by - B[1], bz - B[2]
-        k = cfg.kp_pos
-        vx, vy, vz = _clip_norm(k * dx, k * dy, k * dz, cfg.v_max)
-        k = cfg.kp_rot
-        wx, wy, wz = _clip_norm(k * ex, k * ey, k * ez, cfg.w_max)
-        if tw is not None:  # feed-forward
-            fx, fy, fz = tw[:3]
-            if self._decoupled:
-                # The feed-forward of B, to first order: the offset turns with the reference.
-                rx, ry, rz = bx - tp[0], by - tp[1], bz - tp[2]
-                ax, ay, az = tw[3:]
-                fx, fy, fz = (
-                    fx + (ay * rz - az * ry),
-                    fy + (az * rx - ax * rz),
-                    fz + (ax * ry - ay * rx),
-                )
-            vx, vy, vz, wx, wy, wz = vx + fx, vy + fy, vz + fz, wx + tw[3], wy + tw[4], wz + tw[5]
-        return (-vx, -vy, -vz, -wx, -wy, -wz), J, errors
-
-    def _decoupled_goal(self, tgt: Target, q: np.ndarray, state) -> tuple:
-        """Decoupling point B (m) of the target ``tgt`` on the current shoulder and wrist
-        branch of ``q``; ``state``: the :class:`KinematicState` at ``q`` (array form of the
-        computation :meth:`step` runs on floats)."""
-        p, R, _ = parse_target(tgt)
-        return self.kinematics.decoupling_point(p, R, q[0], q[4], tuple(state.J[3:, 4]))
+        self._info = (q, qd, lo, hi, code, errors, solved, inside)
 
     # -- what happened -------------------------------------------------------------------
     @property
@@ -330,9 +295,26 @@ class SingularityAwareController(VelocityController):
         """What limited the last step (computed on demand, off the hot path)."""
         if self._info is None:
             return ControllerStatus()
-        qd, lo, hi, values, code, errors, solved, inside = self._info
-        from spherify.models.singularities import MARGIN_NAMES
-
-        rows = (self._G, self._h) if solved else None  # the last step's rows are still there
-        margins = dict(zip(MARGIN_NAMES, values))
-        return self._make_status(qd, lo, hi, code, errors, rows, inside, margins)
+        q, qd, lo, hi, code, errors, solved, inside = self._info
+        limited = self.bounds.active(qd, lo, hi)
+        active = ()
+        if solved:  # the last step's rows are still in the barrier set
+            b = self.barriers
+            slack = b.G @ np.asarray(qd, dtype=float) - np.asarray(b.h, dtype=float)
+            active = tuple(b.names[i] for i, s in enumerate(slack[: len(b.names)]) if s >= -1e-9)
+        if code == StatusCode.TRACKING and (limited or active):
+            code = StatusCode.LIMITED
+        e_pos, e_rot = 0.0, 0.0
+        if errors is not None:
+            e_pos, e_rot = math.sqrt(sum(v * v for v in errors[0])), errors[1]
+        return ControllerStatus(
+            code=code,
+            limited_by=limited,
+            active_barriers=active,
+            inside=tuple(inside),
+            solver=self.qp.name,
+            iterations=self.qp.iterations,
+            position_error_m=float(e_pos),
+            rotation_error_rad=float(e_rot),
+            margins=self.barriers.distances(q),
+        )

@@ -25,7 +25,7 @@ class JointBounds:
     """Box bounds ``lo <= qd <= hi`` for one robot, period ``dt`` and joint margin (rad).
 
     ``robot``: anything with per-joint ``q_min``, ``q_max`` (rad), ``qd_max`` (rad/s) and
-    ``qdd_max`` (rad/s^2): a ``models.RobotParams`` or a ``models.ArmParams``. Works on
+    ``qdd_max`` (rad/s^2): a ``models.RobotParams`` or a ``models.RobotParams``. Works on
     Python floats (the control loop's hot path); :meth:`active` explains a
     command afterwards.
     """

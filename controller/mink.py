@@ -22,12 +22,11 @@ from dataclasses import replace
 
 import mink
 import numpy as np
-from spherify.models.arm import ArmParams
+
 from spherify.models.mjcf import JOINT_NAMES
 from spherify.models.mjcf import joint_names as models_joint_names
 from spherify.models.robots import RobotParams
 
-from .arm_barriers import ArmBarrierSet
 from .barriers import BarrierSet
 from .config import BarrierConfig
 
@@ -48,7 +47,7 @@ class SingularityLimit(mink.Limit):
     """Every enabled barrier of ``barriers`` (default: elbow, wrist, structural shoulder).
 
     ``model``: the ``mujoco.MjModel`` mink works on; ``robot``: its parameters (a UR's
-    ``RobotParams`` or the Panda's ``ArmParams``); ``joint_names``: the arm joints in DH
+    ``RobotParams`` or the Panda's ``RobotParams``); ``joint_names``: the arm joints in DH
     order (default: those of ``models.mjcf``, :data:`UR_JOINT_NAMES` for a UR), so the
     limit works in scenes with other joints (free objects, grippers) too.
     """
@@ -56,13 +55,13 @@ class SingularityLimit(mink.Limit):
     def __init__(
         self,
         model,
-        robot: RobotParams | ArmParams,
+        robot: RobotParams,
         barriers: BarrierConfig | None = None,
         joint_names=None,
     ):
-        if not isinstance(robot, (RobotParams, ArmParams)):
+        if not isinstance(robot, RobotParams):
             raise ValueError(
-                f"robot must be a models.RobotParams or ArmParams, got {type(robot).__name__}"
+                f"robot must be a models.RobotParams or RobotParams, got {type(robot).__name__}"
             )
         joint_names = models_joint_names(robot) if joint_names is None else joint_names
         barriers = BarrierConfig() if barriers is None else barriers
@@ -81,15 +80,9 @@ class SingularityLimit(mink.Limit):
             self._qpos.append(int(model.jnt_qposadr[jid]))
             self._dof.append(int(model.jnt_dofadr[jid]))
         self._barriers = self._make_barriers(barriers)
-        self._G = np.zeros((self._barriers.m, robot.dof))
-        self._h = np.zeros(self._barriers.m)
 
-    def _make_barriers(self, config: BarrierConfig) -> BarrierSet | ArmBarrierSet:
+    def _make_barriers(self, config: BarrierConfig) -> BarrierSet:
         q2_on = bool(config.q2_model) if config.q2_model is not None else False
-        if isinstance(self.robot, ArmParams):
-            if q2_on:
-                raise ValueError("barriers.q2_model is a UR set: leave it None or False")
-            return ArmBarrierSet(self.robot, config, 1.0)
         return BarrierSet(self.robot, config, 1.0, q2_on)
 
     @property
@@ -102,24 +95,19 @@ class SingularityLimit(mink.Limit):
         b = self._barriers
         b.dt = dt
         zero = np.zeros(self.robot.dof)
-        if isinstance(b, ArmBarrierSet):
-            self._G, self._h, _, _ = b.rows(q, zero, lambda: zero)
-        else:
-            values, grads = b.margins(q)
-            b.rows_at(q.tolist(), values, grads, zero.tolist(), lambda: zero, self._G, self._h)
-        on = self._h < 1e19
-        if not on.any():
+        b.rows(q.tolist(), zero.tolist(), lambda: zero)
+        if not b.on:
             return mink.Constraint()
-        G = np.zeros((int(on.sum()), self.model.nv))
-        G[:, self._dof] = self._G[on]
+        G = np.zeros((len(b.on), self.model.nv))
+        G[:, self._dof] = [row for _, row, _, _ in b.on]
         # Rows bound the joint velocity; mink's variable is the displacement v dt.
-        return mink.Constraint(G=G, h=self._h[on] * dt)
+        return mink.Constraint(G=G, h=np.array([bound for _, _, bound, _ in b.on]) * dt)
 
 
 class _OneBarrier(SingularityLimit):
     _name = ""
 
-    def _make_barriers(self, config: BarrierConfig) -> BarrierSet | ArmBarrierSet:
+    def _make_barriers(self, config: BarrierConfig) -> BarrierSet:
         flags = {n: n == self._name for n in ("elbow", "wrist", "shoulder")}
         only = replace(config, **flags, q2_model=self._name == "q2_model")
         return super()._make_barriers(only)

@@ -1,27 +1,46 @@
-"""What limited a control step: ``SingularityAwareController.status``."""
+"""What a control step did: ``SingularityAwareController.status``."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import Enum
 
-__all__ = ["ControllerStatus"]
+__all__ = ["ControllerStatus", "StatusCode"]
+
+
+class StatusCode(str, Enum):
+    """Outcome of a ``step()`` (a ``str``: ``StatusCode.TRACKING == "tracking"``).
+
+    ``TRACKING``: nothing limited the step; ``LIMITED``: a bound or barrier was active;
+    ``FALLBACK``: the QP failed or its solution failed the check, the command is the maximal
+    deceleration within the bounds; ``STOPPING`` / ``STOPPED``: after ``stop()``; ``IDLE``:
+    no step yet.
+    """
+
+    IDLE = "idle"
+    TRACKING = "tracking"
+    LIMITED = "limited"
+    FALLBACK = "fallback"
+    STOPPING = "stopping"
+    STOPPED = "stopped"
+
+    def __str__(self) -> str:
+        return self.value
 
 
 @dataclass
 class ControllerStatus:
     """Outcome of the last ``step()``.
 
-    ``code``: "tracking" (nothing limited the step), "limited" (a bound or barrier was
-    active), "fallback" (the QP failed or its solution failed the check: the command is the
-    maximal deceleration within the bounds), "stopping" / "stopped" (after ``stop()``).
-    ``limited_by``: active hard bounds ("velocity", "acceleration", "joint_limit").
-    ``active_barriers``: singularity barriers at their bound ("elbow", "wrist",
-    "shoulder", "q2_model"). ``inside``: barriers whose threshold the state is within.
-    ``position_error_m``, ``rotation_error_rad``: TCP error before the step.
-    ``margins``: the current singularity margins by name.
+    ``code``: a :class:`StatusCode`. ``limited_by``: active hard bounds ("velocity",
+    "acceleration", "joint_limit"). ``active_barriers``: singularity barriers at their bound
+    ("elbow", "wrist", "shoulder", "q2_model"). ``inside``: barriers whose threshold the
+    state is within. ``position_error_m``, ``rotation_error_rad``: TCP error before the
+    step. ``margins``: the distance (rad or m) to every singular set of the arm's family, by
+    name (:class:`models.singular_sets.SingularSet`).
     """
 
-    code: str = "idle"
+    code: StatusCode = StatusCode.IDLE
     limited_by: tuple[str, ...] = ()
     active_barriers: tuple[str, ...] = ()
     inside: tuple[str, ...] = ()
@@ -33,4 +52,4 @@ class ControllerStatus:
 
     @property
     def fallback(self) -> bool:
-        return self.code == "fallback"
+        return self.code == StatusCode.FALLBACK

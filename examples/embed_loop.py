@@ -19,9 +19,9 @@ import argparse
 import time
 
 import numpy as np
-from spherify.sim import Plant
 
 from spherify import controller, models
+from spherify.sim import Plant
 
 DT = 0.002  # s: 500 Hz, UR's control rate
 
@@ -74,7 +74,7 @@ def main() -> None:
         command = ctl.step(q, target, qd_measured=qd_meas, twist=twist)
         latencies.append(time.perf_counter_ns() - t0)
         arm.speed_j(command)
-        if ctl.status.code == "fallback":
+        if ctl.status.code == controller.StatusCode.FALLBACK:
             print(f"t={k * DT:.3f} s: fallback (decelerating), status {ctl.status}")
         next_tick += DT
         if args.realtime:

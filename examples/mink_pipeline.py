@@ -13,10 +13,10 @@ import math
 import mink
 import mujoco
 import numpy as np
-from spherify.controller.mink import UR_JOINT_NAMES, SingularityLimit
-from spherify.models.mjcf import robot_mjcf
 
 from spherify import models
+from spherify.controller.mink import UR_JOINT_NAMES, SingularityLimit
+from spherify.models.mjcf import robot_mjcf
 
 DT = 0.002
 

@@ -4,7 +4,7 @@ then move the TCP to a wrist-singular pose; the barriers keep every decoupled se
     python examples/panda_redundancy.py [--seconds 3]
 
 Prints the TCP error, how far the posture got, and the smallest distances to the Panda's
-elbow, wrist and shoulder sets (``models.panda_singularities``) over the run.
+elbow, wrist and shoulder sets (``status.margins``, in rad or m) over the run.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ import argparse
 import math
 
 import numpy as np
-from spherify.sim import Plant
 
 from spherify import controller, models
+from spherify.sim import Plant
 
 DT = 0.002  # s
 
@@ -27,7 +27,7 @@ def main() -> None:
 
     arm = models.PANDA
     plant = Plant.from_robot(arm, dt=DT)  # its pick-and-place cell, at the ready pose
-    ctl = controller.ArmController(
+    ctl = controller.SingularityAwareController(
         arm, DT, controller.ControllerConfig(tcp_offset=plant.tcp_offset), posture_weight=0.05
     )
     hold = plant.tcp_pose
@@ -36,9 +36,10 @@ def main() -> None:
     # Phase 2: the TCP pose of a configuration with q6 = pi (axes 5 and 7 parallel).
     q_sing = plant.q.copy()
     q_sing[5] = math.pi
-    wrist_singular = models.ChainModel(arm).fk(q_sing) @ plant.tcp_offset
+    wrist_singular = models.DHModel(arm).fk(q_sing) @ plant.tcp_offset
 
-    closest = {name: math.inf for name in models.panda_singularities.MARGIN_NAMES}
+    # status.margins: the distance (rad or m) of every singular set of the arm's family.
+    closest = {s.name: math.inf for s in arm.family.singular_sets(arm)}
     steps = int(args.seconds / DT)
     for phase, target in (("hold the pose, swing the elbow", hold), ("to q6 = pi", wrist_singular)):
         q_start = plant.q

@@ -9,18 +9,17 @@ from __future__ import annotations
 
 import argparse
 
+from spherify import models
 from spherify.sim.controllers import CONTROLLERS
 from spherify.sim.scenarios.pick_place import run_pick_place
-
-from spherify import models
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--controller", choices=CONTROLLERS, default="spherify")
-    parser.add_argument("--robot", default="ur10e", help="a UR e-Series name or panda")
+    parser.add_argument("--robot", default="ur10e", help="a name of models.ROBOTS")
     args = parser.parse_args()
-    robot = models.PANDA if args.robot == "panda" else models.get_robot(args.robot)
+    robot = models.get_robot(args.robot)
     result = run_pick_place(args.seed, args.controller, robot)
     row = result.as_dict()
     for obj in row["objects"]:

@@ -17,10 +17,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from spherify.models.se3 import rot_z, rotation_error
-from spherify.sim import render
 
 from spherify import models, sim
+from spherify.models.se3 import rot_z, rotation_error
+from spherify.sim import render
 
 BOX = "box_medium"
 TARGET = "target_b"

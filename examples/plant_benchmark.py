@@ -18,11 +18,11 @@ import argparse
 import time
 
 import numpy as np
-from spherify.sim import scene
 
 from spherify import models, sim
+from spherify.sim import scene
 
-POSES = {
+UR_POSES = {
     "tool down": np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]),
     "reaching": np.array([0.4, -1.9, 1.2, -2.0, -1.2, 0.3]),
     "elbow down": np.array([1.0, -2.0, -1.2, -1.2, 1.2, 0.3]),
@@ -32,6 +32,8 @@ PANDA_POSES = {
     "reaching": np.array([0.4, 0.3, -0.3, -1.5, 0.4, 1.6, 0.3]),
     "elbow up": np.array([-0.8, -0.3, 0.8, -2.2, -0.6, 1.2, -0.5]),
 }
+#: The step-response poses by kinematic family (``robot.family.name``).
+POSES = {"ur": UR_POSES, "panda": PANDA_POSES}
 
 
 def step_response(plant: sim.Plant, q0: np.ndarray, cmd: np.ndarray, duration: float = 0.5):
@@ -67,10 +69,8 @@ def main(argv=None) -> int:
     parser.add_argument("--robot", default="ur10e")
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated time per run")
     args = parser.parse_args(argv)
-    robot = (
-        models.get_arm(args.robot) if args.robot in models.ARMS else models.get_robot(args.robot)
-    )
-    poses = PANDA_POSES if robot is models.PANDA else POSES
+    robot = models.get_robot(args.robot)
+    poses = POSES[robot.family.name]
 
     plant = sim.Plant.from_robot(robot)
     print(f"{robot.name}: physics {plant.timestep * 1e3:g} ms, control {plant.dt * 1e3:g} ms")

@@ -1,21 +1,35 @@
-"""spherify.models: robot parameters, kinematic models, singularity sets, analytic IK.
+"""spherify.models: the robot description, kinematic models, singular sets, IK, MJCF.
 
-The 7-DoF groundwork (``ArmParams``, ``PANDA``, ``ChainModel``, ``GeneralDecoupledModel``)
-is exported here; :mod:`models.mjcf` and ``sim.Plant`` take an ``ArmParams`` as well.
+One description (:class:`RobotParams`, an n-joint DH table with limits) for every arm; what
+depends on the arm's structure comes from its kinematic family (``robot.family``:
+:mod:`models.families`), whose singular sets share one interface
+(:class:`~models.singular_sets.SingularSet`).
 """
 
-from . import ik, panda_singularities, singularities, study
-from .arm import ARMS, PANDA, ArmParams, get_arm
-from .chain import ChainModel
+from . import families, ik, numerical_ik, panda_singularities, singular_sets, singularities, study
 from .decoupled import DecoupledModel
 from .dh import DHModel
-from .general_decoupled import GeneralDecoupledModel
-from .robots import ROBOTS, UR3E, UR5E, UR10E, UR16E, UR20, UR30, RobotParams, get_robot
+from .families import FAMILIES, KinematicFamily, PandaFamily, UrFamily, family_of
+from .robots import (
+    PANDA,
+    ROBOTS,
+    UR3E,
+    UR5E,
+    UR10E,
+    UR16E,
+    UR20,
+    UR30,
+    RobotParams,
+    get_robot,
+    ur_robot,
+)
 from .ros import RosModel
+from .singular_sets import SingularSet
 
 __all__ = [
     "RobotParams",
     "get_robot",
+    "ur_robot",
     "ROBOTS",
     "UR3E",
     "UR5E",
@@ -23,17 +37,21 @@ __all__ = [
     "UR16E",
     "UR20",
     "UR30",
+    "PANDA",
+    "KinematicFamily",
+    "UrFamily",
+    "PandaFamily",
+    "FAMILIES",
+    "family_of",
+    "SingularSet",
     "DHModel",
     "RosModel",
     "DecoupledModel",
+    "families",
+    "singular_sets",
     "singularities",
-    "ik",
-    "study",
-    "ArmParams",
-    "ARMS",
-    "PANDA",
-    "get_arm",
-    "ChainModel",
-    "GeneralDecoupledModel",
     "panda_singularities",
+    "ik",
+    "numerical_ik",
+    "study",
 ]

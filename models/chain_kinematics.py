@@ -1,6 +1,6 @@
 """TCP pose and geometric Jacobian of a modified-DH arm on Python floats (the control loop's).
 
-The same chain as ``models.chain.ChainModel`` (``T_i = Rx(alpha_i) Tx(a_i) Rz(q_i)
+The same chain as ``models.DHModel`` of a modified table (``T_i = Rx(alpha_i) Tx(a_i) Rz(q_i)
 Tz(d_i)``, joint i about z of frame i, then ``flange @ tcp``), written out joint by joint:
 for n = 7 it costs a fifth of the numpy version's time on single configurations.
 """
@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .arm import ArmParams
+from .robots import RobotParams
 
 __all__ = ["ChainKinematics"]
 
@@ -19,7 +19,7 @@ __all__ = ["ChainKinematics"]
 class ChainKinematics:
     """Kinematics of the modified-DH ``arm`` with the flange -> TCP offset ``tcp`` (4, 4)."""
 
-    def __init__(self, arm: ArmParams, tcp=None):
+    def __init__(self, arm: RobotParams, tcp=None):
         if not arm.modified:
             raise ValueError(f"{arm.name}: the float kinematics take a modified-DH table")
         self._links = [
@@ -29,9 +29,9 @@ class ChainKinematics:
         self._c_rot = C[:3, :3].T.tolist()  # columns of the constant rotation
         self._c_pos = C[:3, 3].tolist()
 
-    def floats(self, q) -> tuple[tuple, tuple, list]:
+    def pose_jacobian(self, q) -> tuple[tuple, tuple, list]:
         """``(p, R, J)`` at ``q`` (n floats, rad): TCP position (3 floats, m), rotation (9
-        floats, row-major) and Jacobian rows [v (m/s); w (rad/s)] (6 lists of n floats)."""
+        floats, row-major) and Jacobian rows [v (m/s); w (rad/s)] (6 n floats, row-major)."""
         xx, xy, xz, yx, yy, yz, zx, zy, zz = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
         px = py = pz = 0.0
         axes = []
@@ -66,13 +66,11 @@ class ChainKinematics:
             cols[0][1], cols[1][1], cols[2][1],
             cols[0][2], cols[1][2], cols[2][2],
         )  # fmt: skip
-        J = [[], [], [], [], [], []]
-        for zx, zy, zz, ox, oy, oz in axes:
-            rx, ry, rz = ex - ox, ey - oy, ez - oz
-            J[0].append(zy * rz - zz * ry)
-            J[1].append(zz * rx - zx * rz)
-            J[2].append(zx * ry - zy * rx)
-            J[3].append(zx)
-            J[4].append(zy)
-            J[5].append(zz)
-        return (ex, ey, ez), R, J
+        # Column i = [z_i x (p - o_i); z_i], then transposed to rows.
+        cols = [
+            (zy * (ez - oz) - zz * (ey - oy), zz * (ex - ox) - zx * (ez - oz),
+             zx * (ey - oy) - zy * (ex - ox), zx, zy, zz)
+            for zx, zy, zz, ox, oy, oz in axes
+        ]  # fmt: skip
+        vx, vy, vz, wx, wy, wz = zip(*cols)
+        return (ex, ey, ez), R, [*vx, *vy, *vz, *wx, *wy, *wz]

@@ -1,4 +1,10 @@
-"""``DHModel``: UR's official Denavit-Hartenberg forward kinematics and geometric Jacobian."""
+"""``DHModel``: forward kinematics and geometric Jacobian of any :class:`RobotParams` DH table.
+
+Both conventions of :mod:`models.robots` (standard DH, UR's tables; modified DH, the
+Panda's), then the fixed ``robot.flange``. Vectorised over configurations of shape (n,) or
+(N, n) (rad). For a UR the model is UR's official DH model: base = DH frame 0, flange = DH
+frame 6 (== ROS tool0).
+"""
 
 from __future__ import annotations
 
@@ -6,7 +12,7 @@ import numpy as np
 
 from .kinematic_model import KinematicModel
 
-__all__ = ["DHModel", "dh_frames", "chain_transforms"]
+__all__ = ["DHModel", "dh_frames", "mdh_frames", "chain_transforms", "geometric_jacobian"]
 
 
 def dh_frames(q: np.ndarray, d, a, alpha) -> np.ndarray:
@@ -33,6 +39,30 @@ def dh_frames(q: np.ndarray, d, a, alpha) -> np.ndarray:
     return chain_transforms(T)
 
 
+def mdh_frames(q: np.ndarray, d, a, alpha) -> np.ndarray:
+    """Frames 0..n of a modified (Craig) DH chain ``T_i = Rx(alpha_i) Tx(a_i) Rz(q_i) Tz(d_i)``.
+
+    ``q``: (..., n) joint angles (rad). Returns (..., n + 1, 4, 4); frame 0 is the identity.
+    """
+    q = np.asarray(q, dtype=float)
+    c, s = np.cos(q), np.sin(q)
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    T = np.zeros(q.shape + (4, 4))
+    T[..., 0, 0] = c
+    T[..., 0, 1] = -s
+    T[..., 0, 3] = a
+    T[..., 1, 0] = s * ca
+    T[..., 1, 1] = c * ca
+    T[..., 1, 2] = -sa
+    T[..., 1, 3] = -sa * d
+    T[..., 2, 0] = s * sa
+    T[..., 2, 1] = c * sa
+    T[..., 2, 2] = ca
+    T[..., 2, 3] = ca * d
+    T[..., 3, 3] = 1.0
+    return chain_transforms(T)
+
+
 def chain_transforms(T: np.ndarray) -> np.ndarray:
     """Frames 0..n from the link transforms ``T`` (..., n, 4, 4): ``F_i = T_1 ... T_i``."""
     n = T.shape[-3]
@@ -48,21 +78,54 @@ def geometric_jacobian(F: np.ndarray, point: np.ndarray) -> np.ndarray:
 
     ``F``: (..., n + 1, 4, 4) frames; ``point``: (..., 3). Returns (..., 6, n), rows [v; w].
     """
-    z = F[..., :-1, :3, 2]
-    p = F[..., :-1, :3, 3]
+    return _axes_jacobian(F[..., :-1, :, :], point)
+
+
+def _axes_jacobian(A: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """Jacobian of revolute joints about the z axes of the frames ``A`` (..., n, 4, 4) (each
+    origin on its axis), at ``point`` (..., 3). Returns (..., 6, n), rows [v; w]."""
+    z = A[..., :3, 2]
+    p = A[..., :3, 3]
     v = np.cross(z, point[..., None, :] - p)
     return np.concatenate([np.swapaxes(v, -1, -2), np.swapaxes(z, -1, -2)], axis=-2)
 
 
 class DHModel(KinematicModel):
-    """UR's official DH model; base = DH frame 0, flange = DH frame 6 (== ROS tool0)."""
+    """Kinematics of ``robot``'s DH table: base = DH frame 0, flange = frame n ``@ flange``."""
+
+    def __init__(self, robot):
+        super().__init__(robot)
+        self._flange = robot.flange_matrix
+        self._plain_flange = bool(np.array_equal(self._flange, np.eye(4)))
+        self._frames_fn = mdh_frames if robot.modified else dh_frames
 
     def frames(self, q) -> np.ndarray:
-        """DH frames 0..6, (..., 7, 4, 4)."""
+        """DH frames 0..n and the flange, (..., n + 2, 4, 4)."""
         r = self.robot
-        return dh_frames(self._q(q), r.dh_d, r.dh_a, r.dh_alpha)
+        F = self._frames_fn(self._q(q), r.d, r.a, r.alpha)
+        last = F[..., -1:, :, :]
+        flange = last if self._plain_flange else last @ self._flange
+        return np.concatenate([F, flange], axis=-3)
+
+    def axis_frames(self, q) -> np.ndarray:
+        """Per joint i, a frame whose z axis is joint i's axis and whose origin lies on it.
+
+        Standard DH: frames 0..n-1; modified DH: frames 1..n. Returns (..., n, 4, 4).
+        """
+        return self.select_axes(self.frames(q))
+
+    def select_axes(self, F: np.ndarray) -> np.ndarray:
+        """The joint-axis frames out of :meth:`frames` output ``F``, (..., n, 4, 4)."""
+        n = self.robot.dof
+        return F[..., 1 : n + 1, :, :] if self.robot.modified else F[..., :n, :, :]
 
     def jacobian(self, q) -> np.ndarray:
-        """Flange geometric Jacobian, rows [v; w] in DH frame 0, (..., 6, 6)."""
+        """Flange geometric Jacobian, rows [v (m/s); w (rad/s)] in DH frame 0, (..., 6, n)."""
+        return self.fk_and_jacobian(q)[1]
+
+    def fk_and_jacobian(self, q, tcp=None) -> tuple[np.ndarray, np.ndarray]:
+        """Pose (..., 4, 4) and geometric Jacobian (..., 6, n) of the flange, or of the point
+        and frame ``flange @ tcp`` when a (4, 4) ``tcp`` offset (m) is given; one FK pass."""
         F = self.frames(q)
-        return geometric_jacobian(F, F[..., -1, :3, 3])
+        T = F[..., -1, :, :] if tcp is None else F[..., -1, :, :] @ tcp
+        return T, _axes_jacobian(self.select_axes(F), T[..., :3, 3])

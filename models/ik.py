@@ -31,6 +31,11 @@ which keeps poses near both the wrist and the elbow singularities solvable.
 
 Joint angles are returned wrapped to (-pi, pi] (rad); :func:`nearest` maps a solution into
 the robot's joint limits instead, next to a reference configuration.
+
+:func:`nearest` is the one IK entry point for every robot: a UR's analytic solution from
+here, another family's from ``robot.family.ik_nearest`` (the Panda's numerical one,
+:func:`models.numerical_ik.solve_nearest`). The rest of the module is the UR family's and
+raises ``ValueError`` for another arm.
 """
 
 from __future__ import annotations
@@ -52,6 +57,7 @@ __all__ = [
     "solve_branch",
     "solve_batch",
     "nearest",
+    "analytic_nearest",
 ]
 
 #: (shoulder, elbow, wrist) of the 8 rows of :func:`solve_batch`, in order.
@@ -205,9 +211,19 @@ def _solve(T: np.ndarray, robot: RobotParams, q6_free: float, tol: float):
     return q, valid
 
 
-def _check(robot: RobotParams, q6_free: float, tol: float) -> None:
+def _family_name(robot) -> str:
     if not isinstance(robot, RobotParams):
         raise ValueError(f"robot must be a RobotParams, got {type(robot).__name__}")
+    return robot.family.name
+
+
+def _check(robot: RobotParams, q6_free: float, tol: float) -> None:
+    family = _family_name(robot)
+    if family != "ur":
+        raise ValueError(
+            f"the analytic IK is the UR family's; {robot.name} is of family {family!r} "
+            "(models.ik.nearest serves every robot)"
+        )
     if not (isinstance(q6_free, (int, float)) and math.isfinite(q6_free)):
         raise ValueError(f"q6_free must be a finite number (rad), got {q6_free!r}")
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol >= 0.0):
@@ -279,8 +295,22 @@ def solve_branch(
     return q[0, j] if valid[0, j] else None
 
 
-def nearest(pose, robot: RobotParams, q_ref, *, tol: float = DEFAULT_TOL) -> np.ndarray | None:
-    """The IK solution closest to ``q_ref`` (6,) (rad), inside the joint limits, or None.
+def nearest(pose, robot: RobotParams, q_ref, **options) -> np.ndarray | None:
+    """An IK solution (n,) rad of the flange ``pose`` (4, 4) inside the joint limits, near
+    ``q_ref`` (n,) rad, or None; for every robot.
+
+    UR family: :func:`analytic_nearest` (``tol``); another family: its ``ik_nearest`` with
+    ``options`` (the Panda: :func:`models.numerical_ik.solve_nearest`).
+    """
+    _family_name(robot)
+    return robot.family.ik_nearest(pose, robot, q_ref, **options)
+
+
+def analytic_nearest(
+    pose, robot: RobotParams, q_ref, *, tol: float = DEFAULT_TOL
+) -> np.ndarray | None:
+    """The analytic IK solution closest to ``q_ref`` (6,) (rad), inside the joint limits, or
+    None (UR family).
 
     Each joint of each solution is moved by multiples of 2 pi to the value within
     ``[q_min, q_max]`` closest to ``q_ref``; the solution with the smallest Euclidean

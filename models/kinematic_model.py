@@ -11,9 +11,9 @@ __all__ = ["KinematicModel"]
 
 
 class KinematicModel:
-    """Base of the kinematic models of a 6-DoF arm.
+    """Base of the kinematic models of an n-joint arm (:class:`RobotParams`).
 
-    Every method accepts one configuration ``q`` of shape (6,) (rad) or a batch (N, 6) and
+    Every method accepts one configuration ``q`` of shape (n,) (rad) or a batch (N, n) and
     returns arrays with the matching leading axis.
     """
 
@@ -34,11 +34,11 @@ class KinematicModel:
         return self.frames(q)[..., -1, :, :]
 
     def jacobian(self, q) -> np.ndarray:
-        """Geometric Jacobian (..., 6, 6), rows [v (m/s); w (rad/s)], base frame."""
+        """Geometric Jacobian (..., 6, n), rows [v (m/s); w (rad/s)], base frame."""
         raise NotImplementedError
 
     def tcp_jacobian(self, q) -> np.ndarray:
-        """Geometric Jacobian of the flange, rows [v; w], base frame (..., 6, 6)."""
+        """Geometric Jacobian of the flange, rows [v; w], base frame (..., 6, n)."""
         return self.jacobian(q)
 
     def __repr__(self) -> str:

@@ -2,8 +2,8 @@
 
 For a Panda-type modified-DH arm (alpha = (0, -pi/2, pi/2, pi/2, -pi/2, pi/2, pi/2),
 a2 = a3 = d2 = d4 = a6 = 0: joints 1-3 meet at the shoulder point S, joints 5-6 at B; the
-Panda itself) the decoupled measures of :class:`GeneralDecoupledModel` factor exactly
-(derived with sympy in tests/models/test_general_decoupled.py)::
+Panda itself) the decoupled measures of :class:`DecoupledModel` factor exactly
+(derived with sympy in tests/models/test_panda_singularities.py)::
 
     det J22           = sin q6                                   (wrist)
     det(J11 J11^T)    = E(q4)^2 Sigma(q2, q3, q4)                (arm)
@@ -32,11 +32,12 @@ import math
 
 import numpy as np
 
-from .arm import PANDA, ArmParams
+from .robots import PANDA, RobotParams
 from .validation import as_config
 
 __all__ = [
     "MARGIN_NAMES",
+    "has_panda_structure",
     "ShoulderFactor",
     "elbow_angles",
     "margins",
@@ -52,17 +53,22 @@ _H = math.pi / 2.0
 _ALPHA = (0.0, -_H, _H, _H, -_H, _H, _H)
 
 
-def _lengths(arm: ArmParams) -> tuple[float, float, float, float]:
-    """(a4, a5, d3, d5) (m) after checking that ``arm`` has the Panda's structure."""
-    if not isinstance(arm, ArmParams):
-        raise ValueError(f"arm must be an ArmParams, got {type(arm).__name__}")
+def has_panda_structure(arm: RobotParams) -> bool:
+    """Whether ``arm`` is a 7-DoF modified-DH arm with the Panda's twists and zero entries."""
+    if not isinstance(arm, RobotParams):
+        raise ValueError(f"arm must be a RobotParams, got {type(arm).__name__}")
     zeros = (arm.a[1], arm.a[2], arm.d[1], arm.d[3], arm.a[5]) if arm.dof == 7 else ()
-    if (
-        arm.dof != 7
-        or not arm.modified
-        or any(abs(x - y) > 1e-12 for x, y in zip(arm.alpha, _ALPHA))
-        or any(abs(v) > 1e-12 for v in zeros)
-    ):
+    return (
+        arm.dof == 7
+        and arm.modified
+        and all(abs(x - y) <= 1e-12 for x, y in zip(arm.alpha, _ALPHA))
+        and all(abs(v) <= 1e-12 for v in zeros)
+    )
+
+
+def _lengths(arm: RobotParams) -> tuple[float, float, float, float]:
+    """(a4, a5, d3, d5) (m) after checking that ``arm`` has the Panda's structure."""
+    if not has_panda_structure(arm):
         raise ValueError(
             f"{arm.name}: the closed forms need a 7-DoF modified-DH arm with the Panda's "
             "structure (alpha = (0, -pi/2, pi/2, pi/2, -pi/2, pi/2, pi/2), a2 = a3 = d2 = d4 "
@@ -76,7 +82,7 @@ def _wrap(x: float) -> float:
     return math.pi - (math.pi - x) % (2.0 * math.pi)
 
 
-def elbow_angles(arm: ArmParams = PANDA) -> tuple[float, float]:
+def elbow_angles(arm: RobotParams = PANDA) -> tuple[float, float]:
     """(stretched, folded) elbow angles q4 (rad, in (-pi, pi]) where E(q4) = 0."""
     a4, a5, d3, d5 = _lengths(arm)
     # E = R sin(q4 + phi) with R sin(phi) = d3 a5 - a4 d5, R cos(phi) = -(a4 a5 + d3 d5);
@@ -85,7 +91,7 @@ def elbow_angles(arm: ArmParams = PANDA) -> tuple[float, float]:
     return _wrap(math.pi - phi), _wrap(-phi)
 
 
-def _arm_terms(q: np.ndarray, arm: ArmParams):
+def _arm_terms(q: np.ndarray, arm: RobotParams):
     """E (m^2), Sigma (m^2) and their partial derivatives by (q2, q3, q4)."""
     a4, a5, d3, d5 = _lengths(arm)
     s2, c2 = np.sin(q[..., 1]), np.cos(q[..., 1])
@@ -116,7 +122,7 @@ def _sqrt_grad(value: np.ndarray, d_value: np.ndarray) -> np.ndarray:
     return np.where((root > 0.0)[..., None], d_value / (2.0 * safe[..., None]), 0.0)
 
 
-def margins(q, arm: ArmParams = PANDA) -> dict[str, np.ndarray]:
+def margins(q, arm: RobotParams = PANDA) -> dict[str, np.ndarray]:
     """Signed distances to the decoupled singular sets, each of shape (...,).
 
     ``elbow``: ``sin(q4 - q4s) = -E / (l1 l2)``; ``wrist``: ``sin q6 = det J22``;
@@ -132,7 +138,7 @@ def margins(q, arm: ArmParams = PANDA) -> dict[str, np.ndarray]:
     }
 
 
-def margin_gradients(q, arm: ArmParams = PANDA) -> dict[str, np.ndarray]:
+def margin_gradients(q, arm: RobotParams = PANDA) -> dict[str, np.ndarray]:
     """Gradients of :func:`margins` with respect to q (per rad), each (..., 7)."""
     q = as_config(q, 7)
     stretched, _ = elbow_angles(arm)
@@ -144,14 +150,14 @@ def margin_gradients(q, arm: ArmParams = PANDA) -> dict[str, np.ndarray]:
     return out
 
 
-def arm_measure(q, arm: ArmParams = PANDA) -> np.ndarray:
+def arm_measure(q, arm: RobotParams = PANDA) -> np.ndarray:
     """sqrt(det(J11 J11^T)) = |E| sqrt(Sigma) (m^3), the n = 7 arm measure in closed form."""
     q = as_config(q, 7)
     E, _, sigma, _ = _arm_terms(q, arm)
     return np.abs(E) * np.sqrt(np.maximum(sigma, 0.0))
 
 
-def arm_measure_grad(q, arm: ArmParams = PANDA) -> np.ndarray:
+def arm_measure_grad(q, arm: RobotParams = PANDA) -> np.ndarray:
     """Gradient of :func:`arm_measure` (m^3/rad), (..., 7); 0 where the measure is 0."""
     q = as_config(q, 7)
     E, dE, sigma, d_sigma = _arm_terms(q, arm)
@@ -169,7 +175,7 @@ class ShoulderFactor:
     the arm's structure checked once at construction instead of on every call.
     """
 
-    def __init__(self, arm: ArmParams = PANDA):
+    def __init__(self, arm: RobotParams = PANDA):
         self.a4, self.a5, self.d3, self.d5 = _lengths(arm)
 
     def __call__(self, q) -> tuple[float, list[float]]:

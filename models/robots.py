@@ -1,50 +1,79 @@
-"""Robot parameters of the UR e-Series family (frozen dataclasses).
+"""The one robot description: ``RobotParams``, an n-joint revolute arm given by its DH table.
 
-DH convention (UR's official one): ``T_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` with
-``alpha = (pi/2, 0, 0, pi/2, -pi/2, 0)``, ``a1 = a4 = a5 = a6 = 0``, ``d2 = d3 = 0``.
+Two conventions (flag ``modified``), row ``i`` = joint ``i`` (1-based in the text):
+
+* standard DH: ``T_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``; joint ``i`` turns about z of
+  frame ``i - 1`` (UR's tables);
+* modified (Craig) DH: ``T_i = Rx(alpha_i) Tx(a_i) Rz(q_i) Tz(d_i)``, where ``a_i``,
+  ``alpha_i`` are Craig's ``a_{i-1}``, ``alpha_{i-1}`` listed on joint ``i``'s row, as Franka
+  documents the Panda; joint ``i`` turns about z of frame ``i``.
+
+The flange is the fixed transform ``flange`` (4 x 4) from frame n. SI units: m, rad, s, kg.
+What depends on the arm's structure (its singular sets, IK, closed-form kinematics) comes
+from its kinematic family, looked up once from the DH table: ``robot.family``
+(:mod:`models.families`).
 
 Sources of the numbers:
 
-* DH lengths, link masses and centres of mass: Universal Robots, "DH parameters for
-  calculations of kinematics and dynamics" (the table reproduced in shared/DESIGN.md).
-* Maximum joint speeds: the e-Series / UR20 / UR30 technical specifications.
-* Joint torques: UR's published joint sizes (size 0..5 gearboxes); used by the MuJoCo plant.
-* Acceleration limits: UR does not publish them. The default, 5 rad/s^2 for every joint, is
-  ``max_acceleration`` of Universal Robots' own ``ur_moveit_config/config/joint_limits.yaml``
+* UR DH lengths, link masses and centres of mass: Universal Robots, "DH parameters for
+  calculations of kinematics and dynamics" (see docs/mathematics.md).
+* UR maximum joint speeds: the e-Series / UR20 / UR30 technical specifications; joint
+  torques: UR's published joint sizes (size 0..5 gearboxes); used by the MuJoCo plant.
+* UR acceleration limits: UR does not publish them. The default, 5 rad/s^2 for every joint,
+  is ``max_acceleration`` of Universal Robots' own ``ur_moveit_config/config/joint_limits.yaml``
   and sits well below what the joints can do at rated payload; it makes a speed reversal
   of the base (2 x 2.09 rad/s) take 0.84 s. Override with :meth:`RobotParams.with_limits`.
+* The Panda: Franka's "Robot and interface specifications" (DH table, limits) and the
+  identified link masses of Gaz et al., IEEE RA-L 4(4), 2019 (see ``PANDA``).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .validation import as_pose
+
 __all__ = [
     "RobotParams",
+    "UR_ALPHA",
+    "ur_robot",
     "UR3E",
     "UR5E",
     "UR10E",
     "UR16E",
     "UR20",
     "UR30",
+    "PANDA",
     "ROBOTS",
     "get_robot",
+    "DEFAULT_QDD_MAX",
 ]
 
 _TWO_PI = 2.0 * math.pi
 _DEG = math.pi / 180.0
+_H = math.pi / 2.0
 
 #: Default joint acceleration limit (rad/s^2), ur_moveit_config's joint_limits.yaml.
 DEFAULT_QDD_MAX = 5.0
 
+#: The DH twists of every UR arm (rad).
+UR_ALPHA = (_H, 0.0, 0.0, _H, -_H, 0.0)
+
 
 def _vec(values, n: int, name: str) -> tuple[float, ...]:
-    arr = np.asarray(values, dtype=float).reshape(-1)
+    """``values`` as n finite floats (a scalar broadcasts to every joint)."""
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be {n} numbers, got {values!r}") from exc
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
     if arr.shape != (n,):
-        raise ValueError(f"{name} must have {n} entries, got shape {np.shape(values)}")
+        raise ValueError(f"{name} must have {n} entries (one per joint), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     return tuple(float(v) for v in arr)
@@ -52,118 +81,173 @@ def _vec(values, n: int, name: str) -> tuple[float, ...]:
 
 @dataclass(frozen=True)
 class RobotParams:
-    """Kinematic and dynamic parameters of a 6-DoF UR-type arm (SI units: m, rad, s, kg).
+    """Kinematic and dynamic parameters of an n-DoF revolute arm (m, rad, s, kg, N m).
 
-    ``q_min``/``q_max`` are joint position limits (rad), ``qd_max`` speed limits (rad/s),
-    ``qdd_max`` acceleration limits (rad/s^2), ``tau_max`` joint torque limits (N m),
-    ``masses`` link masses (kg) and ``coms`` centres of mass in the DH link frames (m).
+    ``d``, ``a``, ``alpha``: the DH table, one entry per joint (see the module docstring for
+    the two conventions); ``flange``: frame n -> flange (4 x 4, m). ``q_min``/``q_max``
+    (rad), ``qd_max`` (rad/s), ``qdd_max`` (rad/s^2, default :data:`DEFAULT_QDD_MAX`),
+    ``tau_max`` (N m). ``masses`` (kg) and ``coms`` (m, in the link frames of the table's
+    convention) are optional (None when unpublished). Scalars broadcast to every joint.
     """
 
     name: str
-    d1: float
-    a2: float
-    a3: float
-    d4: float
-    d5: float
-    d6: float
+    modified: bool
+    d: tuple[float, ...]
+    a: tuple[float, ...]
+    alpha: tuple[float, ...]
     q_min: tuple[float, ...]
     q_max: tuple[float, ...]
     qd_max: tuple[float, ...]
-    qdd_max: tuple[float, ...]
     tau_max: tuple[float, ...]
-    masses: tuple[float, ...]
-    coms: tuple[tuple[float, float, float], ...] = field(repr=False)
+    qdd_max: tuple[float, ...] = DEFAULT_QDD_MAX
+    flange: tuple[tuple[float, ...], ...] = field(default=tuple(map(tuple, np.eye(4))))
+    masses: tuple[float, ...] | None = None
+    coms: tuple[tuple[float, float, float], ...] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        for key in ("d1", "a2", "a3", "d4", "d5", "d6"):
-            if not math.isfinite(getattr(self, key)):
-                raise ValueError(f"{key} must be finite")
-        n = self.dof
-        for key in ("q_min", "q_max", "qd_max", "qdd_max", "tau_max", "masses"):
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError("name must be a non-empty string")
+        if not isinstance(self.modified, bool):
+            raise ValueError(f"modified must be a bool, got {type(self.modified).__name__}")
+        n = np.asarray(self.d).size
+        if n < 1:
+            raise ValueError("the DH table must have at least one joint")
+        for key in ("d", "a", "alpha", "q_min", "q_max", "qd_max", "qdd_max", "tau_max"):
             object.__setattr__(self, key, _vec(getattr(self, key), n, key))
-        coms = np.asarray(self.coms, dtype=float)
-        if coms.shape != (n, 3):
-            raise ValueError(f"coms must have shape ({n}, 3), got {coms.shape}")
-        object.__setattr__(self, "coms", tuple(tuple(float(v) for v in row) for row in coms))
         if any(lo >= hi for lo, hi in zip(self.q_min, self.q_max)):
             raise ValueError(f"q_min must be below q_max, got {self.q_min} / {self.q_max}")
-        for key in ("qd_max", "qdd_max", "tau_max", "masses"):
+        for key in ("qd_max", "qdd_max", "tau_max"):
             if any(v <= 0.0 for v in getattr(self, key)):
                 raise ValueError(f"{key} must be positive, got {getattr(self, key)}")
-        if abs(self.a3) >= abs(self.a2):
-            # The closed-form q2 = f(q3) parametrisation (models.singularities) relies on it.
-            raise ValueError("|a3| must be smaller than |a2| (true for every UR arm)")
+        flange = as_pose(self.flange, name="flange")
+        object.__setattr__(self, "flange", tuple(tuple(float(v) for v in row) for row in flange))
+        if self.masses is not None:
+            object.__setattr__(self, "masses", _vec(self.masses, n, "masses"))
+            if any(m <= 0.0 for m in self.masses):
+                raise ValueError(f"masses must be positive, got {self.masses}")
+        if self.coms is not None:
+            coms = np.asarray(self.coms, dtype=float)
+            if coms.shape != (n, 3) or not np.all(np.isfinite(coms)):
+                raise ValueError(f"coms must be finite with shape ({n}, 3), got {coms.shape}")
+            object.__setattr__(self, "coms", tuple(tuple(float(v) for v in row) for row in coms))
 
     @property
     def dof(self) -> int:
-        return 6
+        """Number of joints n."""
+        return len(self.d)
 
     @property
-    def dh_d(self) -> tuple[float, ...]:
-        """DH offsets d_i (m)."""
-        return (self.d1, 0.0, 0.0, self.d4, self.d5, self.d6)
+    def flange_matrix(self) -> np.ndarray:
+        """Frame n -> flange as a (4, 4) array (m)."""
+        return np.array(self.flange)
 
-    @property
-    def dh_a(self) -> tuple[float, ...]:
-        """DH lengths a_i (m)."""
-        return (0.0, self.a2, self.a3, 0.0, 0.0, 0.0)
+    @functools.cached_property
+    def family(self):
+        """The arm's kinematic family (:class:`models.families.KinematicFamily`), looked up
+        once from the DH table; ``ValueError`` when no built-in family has its structure."""
+        from .families import family_of
 
-    @property
-    def dh_alpha(self) -> tuple[float, ...]:
-        """DH twists alpha_i (rad)."""
-        h = math.pi / 2.0
-        return (h, 0.0, 0.0, h, -h, 0.0)
-
-    @property
-    def wrist_radius(self) -> float:
-        """r = |B - flange| = sqrt(d5^2 + d6^2) (m), paper Eq. 1b."""
-        return math.hypot(self.d5, self.d6)
+        return family_of(self)
 
     @property
     def reach(self) -> float:
-        """Upper bound of the distance from the shoulder axis to the flange (m)."""
-        return abs(self.a2) + abs(self.a3) + math.hypot(self.d4, self.d5) + self.d6
+        """Upper bound of the distance from the shoulder (origin of DH frame 1) to the flange
+        (m), from the family (UR: ``|a2| + |a3| + hypot(d4, d5) + d6``); scales the work
+        cell."""
+        return self.family.reach(self)
 
-    def with_limits(
-        self,
-        *,
-        q_min=None,
-        q_max=None,
-        qd_max=None,
-        qdd_max=None,
-    ) -> RobotParams:
+    # The UR lengths in the paper's notation (standard DH rows; UR family only).
+    @property
+    def d1(self) -> float:
+        return self._ur_length(self.d, 0)
+
+    @property
+    def a2(self) -> float:
+        return self._ur_length(self.a, 1)
+
+    @property
+    def a3(self) -> float:
+        return self._ur_length(self.a, 2)
+
+    @property
+    def d4(self) -> float:
+        return self._ur_length(self.d, 3)
+
+    @property
+    def d5(self) -> float:
+        return self._ur_length(self.d, 4)
+
+    @property
+    def d6(self) -> float:
+        return self._ur_length(self.d, 5)
+
+    @property
+    def wrist_radius(self) -> float:
+        """r = |B - flange| = sqrt(d5^2 + d6^2) (m), paper Eq. 1b (UR family)."""
+        return math.hypot(self.d5, self.d6)
+
+    def _ur_length(self, column: tuple[float, ...], i: int) -> float:
+        if self.family.name != "ur":
+            raise ValueError(f"{self.name} is not a UR-structure arm: it has no UR lengths")
+        return column[i]
+
+    def with_limits(self, *, q_min=None, q_max=None, qd_max=None, qdd_max=None) -> RobotParams:
         """A copy with some limits replaced (scalars broadcast to every joint)."""
-        changes = {}
-        for key, value in (
-            ("q_min", q_min),
-            ("q_max", q_max),
-            ("qd_max", qd_max),
-            ("qdd_max", qdd_max),
-        ):
-            if value is not None:
-                changes[key] = tuple(np.broadcast_to(np.asarray(value, float), (self.dof,)))
+        changes = {
+            key: value
+            for key, value in (
+                ("q_min", q_min),
+                ("q_max", q_max),
+                ("qd_max", qd_max),
+                ("qdd_max", qdd_max),
+            )
+            if value is not None
+        }
         return replace(self, **changes)
 
 
-def _ur(name, d1, a2, a3, d4, d5, d6, qd_max_deg, tau_max, masses, coms) -> RobotParams:
-    # Joint ranges: +-2 pi except the elbow, +-pi (ur_description joint_limits.yaml; beyond
-    # that the forearm collides with the upper arm).
-    q_max = (_TWO_PI, _TWO_PI, math.pi, _TWO_PI, _TWO_PI, _TWO_PI)
+def ur_robot(
+    name: str,
+    d1: float,
+    a2: float,
+    a3: float,
+    d4: float,
+    d5: float,
+    d6: float,
+    *,
+    qd_max,
+    tau_max,
+    masses=None,
+    coms=None,
+    qdd_max=DEFAULT_QDD_MAX,
+    q_max=(_TWO_PI, _TWO_PI, math.pi, _TWO_PI, _TWO_PI, _TWO_PI),
+) -> RobotParams:
+    """A UR-structure arm from the six lengths of its DH table (m; paper notation), its
+    speed limits ``qd_max`` (rad/s) and torques ``tau_max`` (N m).
+
+    Joint ranges default to +-2 pi except the elbow, +-pi (ur_description joint_limits.yaml;
+    beyond that the forearm collides with the upper arm); ``q_min = -q_max``.
+    """
     return RobotParams(
         name=name,
-        d1=d1,
-        a2=a2,
-        a3=a3,
-        d4=d4,
-        d5=d5,
-        d6=d6,
-        q_min=tuple(-v for v in q_max),
+        modified=False,
+        d=(d1, 0.0, 0.0, d4, d5, d6),
+        a=(0.0, a2, a3, 0.0, 0.0, 0.0),
+        alpha=UR_ALPHA,
+        q_min=tuple(-v for v in np.broadcast_to(np.asarray(q_max, float), (6,))),
         q_max=q_max,
-        qd_max=tuple(v * _DEG for v in qd_max_deg),
-        qdd_max=(DEFAULT_QDD_MAX,) * 6,
+        qd_max=qd_max,
+        qdd_max=qdd_max,
         tau_max=tau_max,
         masses=masses,
         coms=coms,
+    )
+
+
+def _ur(name, d1, a2, a3, d4, d5, d6, qd_max_deg, tau_max, masses, coms) -> RobotParams:
+    qd_max = tuple(v * _DEG for v in qd_max_deg)
+    return ur_robot(
+        name, d1, a2, a3, d4, d5, d6, qd_max=qd_max, tau_max=tau_max, masses=masses, coms=coms
     )
 
 
@@ -224,12 +308,49 @@ UR30 = _ur(
      (0, 0.0071, 0.0161), (0, 0, -0.0341)),
 )  # fmt: skip
 
+_PANDA_FLANGE = np.eye(4)
+_PANDA_FLANGE[2, 3] = 0.107  # flange: d = 0.107 m along z of frame 7 (Franka's DH table)
+
+#: Franka Emika Panda (FER), 7 DoF, modified (Craig) DH.
+PANDA = RobotParams(
+    name="panda",
+    modified=True,
+    # Kinematics: Franka Control Interface docs, "Robot and interface specifications",
+    # Denavit-Hartenberg parameters (rows joint 1..7; the flange row is ``flange``).
+    a=(0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088),
+    d=(0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0),
+    alpha=(0.0, -_H, _H, _H, -_H, _H, _H),
+    flange=_PANDA_FLANGE,
+    # Limits: same page, "Limits for Panda" (joint space): q_min/q_max (rad),
+    # dq_max (rad/s), ddq_max (rad/s^2), tau_max (N m).
+    q_min=(-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973),
+    q_max=(2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973),
+    qd_max=(2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61),
+    qdd_max=(15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0),
+    tau_max=(87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0),
+    # Link masses (kg) and centres of mass (m, in the modified-DH link frames, which coincide
+    # with franka_description's link frames): the identified values of Gaz, Cognetti, Oliva,
+    # Robuffo Giordano and De Luca, "Dynamic Identification of the Franka Emika Panda Robot
+    # With Retrieval of Feasible Parameters Using Penalty-Based Optimization", IEEE RA-L 4(4),
+    # 2019, as published in franka_description and mujoco_menagerie's panda.xml.
+    masses=(4.970684, 0.646926, 3.228604, 3.587895, 1.225946, 1.666555, 0.735522),
+    coms=(
+        (3.875e-03, 2.081e-03, -4.762e-02),
+        (-3.141e-03, -2.872e-02, 3.495e-03),
+        (2.7518e-02, 3.9252e-02, -6.6502e-02),
+        (-5.317e-02, 1.04419e-01, 2.7454e-02),
+        (-1.1953e-02, 4.1065e-02, -3.8437e-02),
+        (6.0149e-02, -1.4117e-02, -1.0517e-02),
+        (1.0517e-02, -4.252e-03, 6.1597e-02),
+    ),
+)
+
 #: Every built-in robot, by lower-case name.
-ROBOTS: dict[str, RobotParams] = {r.name: r for r in (UR3E, UR5E, UR10E, UR16E, UR20, UR30)}
+ROBOTS: dict[str, RobotParams] = {r.name: r for r in (UR3E, UR5E, UR10E, UR16E, UR20, UR30, PANDA)}
 
 
 def get_robot(name: str) -> RobotParams:
-    """The built-in robot called ``name`` (case-insensitive, e.g. ``"ur10e"``)."""
+    """The built-in robot called ``name`` (case-insensitive, e.g. ``"ur10e"``, ``"panda"``)."""
     if not isinstance(name, str):
         raise ValueError(f"robot name must be a string, got {type(name).__name__}")
     key = name.strip().lower().replace("-", "").replace("_", "")

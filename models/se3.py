@@ -2,9 +2,22 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["rot_x", "rot_y", "rot_z", "homogeneous", "skew", "rotation_error", "rpy_matrix"]
+__all__ = [
+    "rot_x",
+    "rot_y",
+    "rot_z",
+    "homogeneous",
+    "skew",
+    "rotation_error",
+    "rotation_error_floats",
+    "rotation_vector",
+    "clip_norm",
+    "rpy_matrix",
+]
 
 
 def rot_x(t) -> np.ndarray:
@@ -76,3 +89,39 @@ def rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
         sign = np.where(np.sum(axes * v[near_pi], axis=-1) < 0.0, -1.0, 1.0)
         out[near_pi] = axes * (sign * angle[near_pi])[..., None]
     return out
+
+
+def rotation_error_floats(R_target, R) -> tuple[float, float, float]:
+    """Rotation vector (rad, base frame) of ``R_target R^T`` ((3, 3) arrays) as floats: the
+    angular error to close (the control loop's form of :func:`rotation_error`)."""
+    return rotation_vector((R_target @ R.T).tolist())
+
+
+def rotation_vector(E: list) -> tuple[float, float, float]:
+    """Rotation vector (rad) of the rotation ``E`` (3 rows of 3 floats)."""
+    (e00, e01, e02), (e10, e11, e12), (e20, e21, e22) = E
+    vx = 0.5 * (e21 - e12)
+    vy = 0.5 * (e02 - e20)
+    vz = 0.5 * (e10 - e01)
+    s = math.sqrt(vx * vx + vy * vy + vz * vz)
+    c = 0.5 * (e00 + e11 + e22 - 1.0)
+    angle = math.atan2(s, c)
+    if s > 1e-6 or c > 0.0:
+        k = angle / s if s > 1e-12 else 1.0
+        return vx * k, vy * k, vz * k
+    # Half a turn: the axis is the column of (E + I) / 2 with the largest norm.
+    B = [
+        [0.5 * (v + (1.0 if i == j else 0.0)) for j, v in enumerate(row)] for i, row in enumerate(E)
+    ]
+    i = max(range(3), key=lambda n: B[n][n])
+    scale = math.sqrt(max(B[i][i], 1e-300))
+    return tuple(B[n][i] / scale * angle for n in range(3))
+
+
+def clip_norm(x: float, y: float, z: float, limit: float):
+    """``(x, y, z)`` scaled down to the norm ``limit`` if it is longer."""
+    n = math.sqrt(x * x + y * y + z * z)
+    if n > limit:
+        k = limit / n
+        return x * k, y * k, z * k
+    return x, y, z

@@ -1,4 +1,9 @@
-"""Closed-form singularity sets and signed distances of UR arms, with analytic gradients.
+"""Singularity margins of every arm, and the closed forms of the UR family with gradients.
+
+:func:`margins` and :func:`margin_gradients` serve every robot (dicts of arrays by name):
+a UR's from this module, another family's from ``robot.family`` (the Panda's:
+:mod:`models.panda_singularities`, keys ``elbow``, ``wrist``, ``shoulder``). The rest of
+the module is the UR family's and raises ``ValueError`` for another arm.
 
 With UR's DH angles the flange Jacobian has (DESIGN.md; paper Eqs. 11, 13, 17)::
 
@@ -58,8 +63,25 @@ def _wrap(x):
     return (np.asarray(x) + math.pi) % _TWO_PI - math.pi
 
 
+def _family_name(robot) -> str:
+    """``robot.family.name`` (``ValueError`` for a non-robot or a table of no family)."""
+    if not isinstance(robot, RobotParams):
+        raise ValueError(f"robot must be a RobotParams, got {type(robot).__name__}")
+    return robot.family.name
+
+
+def _require_ur(robot, what: str) -> None:
+    name = _family_name(robot)
+    if name != "ur":
+        raise ValueError(
+            f"{what} is defined for the UR family only; {robot.name} is of family {name!r} "
+            "(use margins / margin_gradients, which serve every robot)"
+        )
+
+
 def q2_margin(q, robot: RobotParams = UR10E, branch: int | None = None, method: str = "exact"):
-    """``wrap(q2 - f_branch(q3))`` (rad); ``branch=None`` takes the nearer branch."""
+    """``wrap(q2 - f_branch(q3))`` (rad); ``branch=None`` takes the nearer branch (UR)."""
+    _require_ur(robot, "q2_margin")
     q = as_config(q)
     return _q2_margin_and_slope(q[..., 1], q[..., 2], robot, branch, method)[0]
 
@@ -82,8 +104,9 @@ def margins_with_gradients(q, robot: RobotParams = UR10E, method: str = "exact")
 
     Rows follow :data:`MARGIN_NAMES`; units m for the shoulder rows, rad for q2_model,
     dimensionless for elbow and wrist. For a single configuration the "exact" method runs
-    on Python floats (a few microseconds).
+    on Python floats (a few microseconds). UR family only.
     """
+    _require_ur(robot, "margins_with_gradients")
     q = as_config(q)
     if q.ndim == 1 and method == "exact":
         return _scalar_exact(q, robot)
@@ -166,13 +189,27 @@ def margins_with_gradients_floats(q: list, robot: RobotParams):
 
 
 def margins(q, robot: RobotParams = UR10E, method: str = "exact") -> dict[str, np.ndarray]:
-    """Signed distances to each singular set, by name (see module docstring)."""
+    """Signed distances to each singular set of ``robot``, by name, each (...,): the
+    closed forms of its family (``robot.family.margins``; the UR's: :func:`ur_margins`,
+    ``method`` picks the q2 curve; the Panda's: :func:`models.panda_singularities.margins`)."""
+    _family_name(robot)
+    return robot.family.margins(q, robot, method)
+
+
+def margin_gradients(q, robot: RobotParams = UR10E, method: str = "exact"):
+    """Gradient d margin / d q (..., n) of each margin of :func:`margins`, by name."""
+    _family_name(robot)
+    return robot.family.margin_gradients(q, robot, method)
+
+
+def ur_margins(q, robot: RobotParams, method: str = "exact") -> dict[str, np.ndarray]:
+    """The UR family's margins by name (module docstring), each (...,)."""
     values, _ = margins_with_gradients(q, robot, method)
     return {name: values[..., i] for i, name in enumerate(MARGIN_NAMES)}
 
 
-def margin_gradients(q, robot: RobotParams = UR10E, method: str = "exact"):
-    """Gradient d margin / d q (..., 6) of each margin, by name."""
+def ur_margin_gradients(q, robot: RobotParams, method: str = "exact") -> dict[str, np.ndarray]:
+    """The UR family's margin gradients by name, each (..., 6)."""
     _, grads = margins_with_gradients(q, robot, method)
     return {name: grads[..., i, :] for i, name in enumerate(MARGIN_NAMES)}
 
@@ -190,8 +227,9 @@ def classify(
     ``elbow``: |sin q3| < elbow_tol; ``wrist``: |sin q5| < wrist_tol; ``shoulder``:
     |S| < shoulder_tol (m); ``model_only``: B within ``model_tol`` (m) of the base axis
     (the paper's q2 set) while none of the structural conditions holds; ``singular``: any
-    structural one.
+    structural one. UR family only.
     """
+    _require_ur(robot, "classify")
     for name, tol in (
         ("elbow_tol", elbow_tol),
         ("wrist_tol", wrist_tol),
@@ -212,5 +250,5 @@ def classify(
 
 
 def in_band(q, robot: RobotParams = UR10E) -> np.ndarray:
-    """True where ``q`` is inside any evaluation band of :data:`BANDS`."""
+    """True where ``q`` is inside any evaluation band of :data:`BANDS` (UR family)."""
     return classify(q, robot)["singular"]

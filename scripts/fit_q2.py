@@ -14,6 +14,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+
 from spherify.models.q2_curve import q2_singular
 from spherify.models.robots import ROBOTS
 

@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
-from spherify.models.arm import ArmParams
-from spherify.models.robots import RobotParams
-
 from spherify import controller
+from spherify.models.robots import RobotParams
 
 from .baselines import DlsBaseline, MinkBaseline, ServoBaseline
 
-__all__ = ["CONTROLLERS", "make_controller", "resolve_names", "check_available"]
+__all__ = ["CONTROLLERS", "make_controller", "resolve_names", "check_available", "ours"]
 
 #: Every controller name the CLI accepts ("spherify" is the default task formulation).
 CONTROLLERS = ("spherify", "spherify-decoupled", "spherify-tcp", "mink", "dls", "servo")
 DEFAULT_TASK = "tcp"
+BASELINES = ("mink", "dls", "servo")
 
 
 def resolve_names(names) -> list[str]:
@@ -26,31 +25,34 @@ def resolve_names(names) -> list[str]:
     return list(dict.fromkeys(out))
 
 
-def check_available(names, robot: RobotParams | ArmParams) -> None:
-    """ValueError unless every resolved controller name runs on ``robot`` (the 7-DoF
-    controller has the "tcp" task only)."""
+def ours(robot: RobotParams) -> list[str]:
+    """Our controller's names for ``robot``: one per task of its family (``tcp`` first)."""
+    return [f"spherify-{task}" for task in robot.family.tasks]
+
+
+def check_available(names, robot: RobotParams) -> None:
+    """ValueError unless every resolved controller name runs on ``robot``: our tasks are
+    those of its kinematic family (``robot.family.tasks``)."""
     for name in names:
-        if isinstance(robot, ArmParams) and name == "spherify-decoupled":
+        if name.startswith("spherify-") and name not in ours(robot):
             raise ValueError(
-                f"controller {name} is not available for {robot.name}: the 7-DoF controller "
-                "has the 'tcp' task only"
+                f"controller {name} is not available for {robot.name}: its kinematic family "
+                f"({robot.family.name}) has the task(s) {', '.join(robot.family.tasks)} only"
             )
 
 
-def make_controller(name: str, robot: RobotParams | ArmParams, dt: float, tcp_offset=None):
+def make_controller(name: str, robot: RobotParams, dt: float, tcp_offset=None):
     """A controller with ``step(q, target_pose, twist=None) -> qd`` and ``reset(qd0=None)``.
 
-    ``robot``: a UR (:class:`SingularityAwareController`) or a 7-DoF ``ArmParams``
-    (:class:`ArmController`, task "tcp" only). ``tcp_offset`` (4, 4): flange -> TCP, given
-    to every controller that tracks the TCP.
+    Ours is :class:`controller.SingularityAwareController` for every robot (the task of the
+    name; a redundant arm gets its posture task). ``tcp_offset`` (4, 4): flange -> TCP,
+    given to every controller that tracks the TCP.
     """
     (name,) = resolve_names([name])
+    check_available([name], robot)
     if name.startswith("spherify-"):
         task = name.split("-", 1)[1]
         cfg = controller.ControllerConfig(task=task, tcp_offset=tcp_offset)
-        check_available([name], robot)
-        if isinstance(robot, ArmParams):
-            return controller.ArmController(robot, dt, cfg)
         return controller.SingularityAwareController(robot, dt, cfg)
     if name == "mink":
         return MinkBaseline(robot, dt, solver="daqp", tcp_offset=tcp_offset)

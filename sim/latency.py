@@ -6,8 +6,8 @@ orientation, starting at rest on the reference; each controller integrates its o
 ``q`` and the target to a command (for mink: ``Configuration.update``, ``set_target`` and
 ``solve_ik``), over ``steps`` steps after ``warmup`` steps, controllers interleaved so that
 machine noise hits them alike. Reported: p50, p99, max (us) and ratios to mink (daqp).
-For the 7-DoF ``models.PANDA`` the same circle starts at its ready pose, and ours is the
-:class:`controller.ArmController` (task "tcp"; mink gets its posture task).
+The circle starts at the family's start pose (:data:`START_POSTURES`); ours runs every task
+of the robot's family (``robot.family.tasks``; a redundant arm's mink gets its posture task).
 """
 
 from __future__ import annotations
@@ -17,22 +17,28 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from spherify.models.arm import ArmParams
-from spherify.models.chain import ChainModel
 
 from spherify import controller, models
 
 from .plant import PANDA_READY
 
-__all__ = ["LatencyRow", "reference_path", "run_latency_benchmark", "start_configuration"]
+__all__ = [
+    "LatencyRow",
+    "reference_path",
+    "run_latency_benchmark",
+    "start_configuration",
+    "START_POSTURES",
+]
 
 Q_START = np.array([0.3, -1.3, 1.6, -1.9, -1.57, 0.2])
+#: Where the benchmark's circle starts (rad), by kinematic family (``robot.family.name``):
+#: a UR's reaching pose; the Panda's ready pose (``sim.plant.PANDA_READY``).
+START_POSTURES = {"ur": tuple(Q_START), "panda": PANDA_READY}
 
 
-def start_configuration(robot: models.RobotParams | ArmParams) -> np.ndarray:
-    """Where the benchmark's circle starts (rad): :data:`Q_START` for a UR, the Panda's
-    ready pose (``sim.plant.PANDA_READY``) for the Panda."""
-    return np.array(PANDA_READY) if isinstance(robot, ArmParams) else Q_START.copy()
+def start_configuration(robot: models.RobotParams) -> np.ndarray:
+    """Where the benchmark's circle starts for ``robot`` (rad): :data:`START_POSTURES`."""
+    return np.array(START_POSTURES[robot.family.name], dtype=float)
 
 
 @dataclass
@@ -44,11 +50,10 @@ class LatencyRow:
     fallbacks: int = 0
 
 
-def reference_path(robot: models.RobotParams | ArmParams, steps: int, dt: float) -> np.ndarray:
+def reference_path(robot: models.RobotParams, steps: int, dt: float) -> np.ndarray:
     """TCP poses (steps, 4, 4): a circle of radius 0.15 m at 0.5 Hz with a turning tool."""
     q0 = start_configuration(robot)
-    arm = isinstance(robot, ArmParams)
-    T0 = ChainModel(robot).fk(q0) if arm else models.DHModel(robot).fk(q0)
+    T0 = models.DHModel(robot).fk(q0)
     t = np.arange(steps) * dt
     w = 2 * math.pi * 0.5
     poses = np.repeat(T0[None], steps, axis=0)
@@ -64,17 +69,13 @@ def reference_path(robot: models.RobotParams | ArmParams, steps: int, dt: float)
 
 def _contenders(robot, dt, include_mink: bool):
     out = []
-    arm = isinstance(robot, ArmParams)
-    for task in ("tcp",) if arm else ("tcp", "decoupled"):
+    for task in robot.family.tasks:
         solvers = ["daqp", "osqp"] + (
             ["proxqp"] if controller.qp.backend_available("proxqp") else []
         )
         for solver in solvers:
             cfg = controller.ControllerConfig(task=task, solver=solver)
-            if arm:
-                ctl = controller.ArmController(robot, dt, cfg)
-            else:
-                ctl = controller.SingularityAwareController(robot, dt, cfg)
+            ctl = controller.SingularityAwareController(robot, dt, cfg)
             out.append((f"spherify-{task} ({solver})", ctl.step, ctl))
     if include_mink:
         from spherify.sim.baselines.mink_ik import MinkBaseline
@@ -86,7 +87,7 @@ def _contenders(robot, dt, include_mink: bool):
 
 
 def run_latency_benchmark(
-    robot: models.RobotParams | ArmParams = models.UR10E,
+    robot: models.RobotParams = models.UR10E,
     steps: int = 10_000,
     warmup: int = 500,
     dt: float = 0.002,

@@ -1,10 +1,11 @@
 """Per-run metrics of the evaluation protocol (DESIGN.md, "Evaluation protocol").
 
-Measured on the plant's true state each control step: band entries (steps inside
-``models.singularities.BANDS``), minimum margins (elbow and wrist as the angle to the
-nearest multiple of pi, shoulder ``|S|`` in m; for a 7-DoF ``models.ArmParams`` the
-decoupled sets of ``models.panda_singularities`` with the same bands: elbow ``|sin(q4 -
-q4s)|``, wrist ``|sin q6|`` below sin 2 deg, shoulder ``sqrt(Sigma)`` below 0.02 m),
+Measured on the plant's true state each control step, for the singular sets of the robot's
+kinematic family (``robot.family.singular_sets(robot)``, :mod:`models.singular_sets`) that
+have an evaluation band: band entries (steps with some ``|m(q)|`` below its set's band),
+the minimum of every ``|m(q)|`` (angle sets in deg, metric sets in m: for a UR the elbow
+and wrist angles of q3, q5 to a multiple of pi and the shoulder distance ``|S|``; for the
+Panda q4 to q4s, q6 to a multiple of pi and ``sqrt(Sigma)``; bands 2 deg and 0.02 m),
 minimum ``sigma_min`` of MuJoCo's TCP Jacobian, peak joint speed over the limit, limit
 violations of the *commands* (speed or acceleration beyond the limit by more than 1e-9
 relative) and of the joint positions, TCP tracking error and the controller's latency.
@@ -15,40 +16,43 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from spherify.models import panda_singularities, singularities
-from spherify.models.arm import ArmParams
+
 from spherify.models.robots import RobotParams
 
-__all__ = ["RunRecorder", "REL_TOL"]
+__all__ = ["RunRecorder", "REL_TOL", "evaluated_sets", "margin_key"]
 
 #: A command "violates" a limit if it exceeds it by more than this, relative.
 REL_TOL = 1e-9
-_BAND_ELBOW = math.asin(singularities.BANDS["elbow"])
-_BAND_WRIST = math.asin(singularities.BANDS["wrist"])
-_BAND_SHOULDER = singularities.BANDS["shoulder"]
 
 
-def _angle_to_pi_multiple(x: float) -> float:
-    return abs(math.asin(max(-1.0, min(1.0, math.sin(x)))))
+def evaluated_sets(robot: RobotParams) -> tuple:
+    """The singular sets of ``robot`` that the evaluation measures (those with a band)."""
+    return tuple(s for s in robot.family.singular_sets(robot) if s.band is not None)
+
+
+def margin_key(singular_set) -> str:
+    """The key of a set's minimum margin: ``<name>_deg`` (angle sets) or ``<name>_m``."""
+    return f"{singular_set.name}_{'deg' if singular_set.unit == 'rad' else 'm'}"
 
 
 class RunRecorder:
     """Accumulates the metrics of one run, one control step at a time."""
 
-    def __init__(self, robot: RobotParams | ArmParams, dt: float):
+    def __init__(self, robot: RobotParams, dt: float):
         self.robot, self.dt = robot, dt
-        self._distances = self._ur_distances
-        if isinstance(robot, ArmParams):
-            self._distances = self._arm_distances
-            self._stretched = panda_singularities.elbow_angles(robot)[0]
-            self._shoulder = panda_singularities.ShoulderFactor(robot)
+        self._sets = evaluated_sets(robot)
+        #: (set, name, band, margin key, factor to the reported unit: rad -> deg, m -> m)
+        self._measures = [
+            (s, s.name, s.band, margin_key(s), math.degrees(1.0) if s.unit == "rad" else 1.0)
+            for s in self._sets
+        ]
         self._v_max = np.array(robot.qd_max)
         self._a_max = np.array(robot.qdd_max)
         self._q_lo, self._q_hi = np.array(robot.q_min), np.array(robot.q_max)
         self.steps = 0
         self.band_entries = 0
-        self.band_steps = {"elbow": 0, "wrist": 0, "shoulder": 0}
-        self.min_margins = {"elbow_deg": math.inf, "wrist_deg": math.inf, "shoulder_m": math.inf}
+        self.band_steps = {s.name: 0 for s in self._sets}
+        self.min_margins = {margin_key(s): math.inf for s in self._sets}
         self.min_sigma = math.inf
         self.peak_speed_ratio = 0.0
         self.violations = {"velocity": 0, "acceleration": 0, "position": 0}
@@ -68,19 +72,7 @@ class RunRecorder:
         q = np.asarray(q, dtype=float)
         qd = np.asarray(qd_cmd, dtype=float)
         self.steps += 1
-        elbow, wrist, shoulder = self._distances(q)
-        inside = {
-            "elbow": elbow < _BAND_ELBOW,
-            "wrist": wrist < _BAND_WRIST,
-            "shoulder": shoulder < _BAND_SHOULDER,
-        }
-        for k, v in inside.items():
-            self.band_steps[k] += v
-        self.band_entries += any(inside.values())
-        mm = self.min_margins
-        mm["elbow_deg"] = min(mm["elbow_deg"], math.degrees(elbow))
-        mm["wrist_deg"] = min(mm["wrist_deg"], math.degrees(wrist))
-        mm["shoulder_m"] = min(mm["shoulder_m"], shoulder)
+        self._record_margins(q.tolist())
         self.min_sigma = min(self.min_sigma, float(sigma_min))
         ratio = np.abs(qd) / self._v_max
         self.peak_speed_ratio = max(self.peak_speed_ratio, float(ratio.max()))
@@ -96,16 +88,17 @@ class RunRecorder:
             self._err_n += 1
             self.final_error_m = float(tcp_error_m)
 
-    def _ur_distances(self, q: np.ndarray) -> tuple[float, float, float]:
-        """Elbow and wrist angles to the singular sets (rad) and ``|S|`` (m) of a UR."""
-        shoulder = singularities.margins_with_gradients_floats(q.tolist(), self.robot)[0][2]
-        return _angle_to_pi_multiple(q[2]), _angle_to_pi_multiple(q[4]), abs(shoulder)
-
-    def _arm_distances(self, q: np.ndarray) -> tuple[float, float, float]:
-        """The same for the Panda's decoupled sets: elbow and wrist angles (rad), the
-        shoulder factor ``sqrt(Sigma)`` (m)."""
-        elbow = _angle_to_pi_multiple(q[3] - self._stretched)
-        return elbow, _angle_to_pi_multiple(q[5]), self._shoulder(q.tolist())[0]
+    def _record_margins(self, q: list) -> None:
+        """Band steps and minimum margins of every evaluated set at ``q`` (n floats, rad)."""
+        inside_any = False
+        mm = self.min_margins
+        for singular_set, name, band, key, factor in self._measures:
+            distance = abs(singular_set.distance_and_gradient(q)[0])
+            inside = distance < band
+            self.band_steps[name] += inside
+            inside_any = inside_any or inside
+            mm[key] = min(mm[key], factor * distance)
+        self.band_entries += inside_any
 
     @property
     def limit_violations(self) -> int:

@@ -1,8 +1,7 @@
 """``Plant``: an arm simulated in MuJoCo behind UR's joint-velocity (``speedj``) interface.
 
-The arm is a UR (:class:`~models.RobotParams`) or a general n-DoF arm
-(:class:`~models.ArmParams`, e.g. the 7-DoF Panda); ``n = plant.dof``, and every joint
-vector below has shape (n,).
+The arm is any :class:`~models.RobotParams` (an n-joint DH table: a UR, the 7-DoF Panda, an
+arm of the user's own); ``n = plant.dof``, and every joint vector below has shape (n,).
 
 Every control period (``dt``, default 2 ms = 500 Hz) :meth:`Plant.step` takes a joint
 velocity command (rad/s) and runs the physics substeps (``timestep``, default 0.5 ms). The
@@ -30,19 +29,21 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from spherify.models.arm import PANDA, ArmParams
+
 from spherify.models.mjcf import SERVO_BANDWIDTH, joint_names
-from spherify.models.robots import ROBOTS, UR10E, RobotParams
+from spherify.models.robots import PANDA, UR10E, RobotParams
 from spherify.models.validation import as_pose
 
 from .scene import CUP_GEOM, TOOL_BODY, Cell, cell_mjcf, pick_place_cell, weld_name
 
-__all__ = ["Plant", "StepInfo", "HOME", "PANDA_READY", "home_configuration"]
+__all__ = ["Plant", "StepInfo", "HOME", "PANDA_READY", "READY_POSTURES", "home_configuration"]
 
 #: The UR pose after construction (rad): upper arm up, forearm level, tool pointing down.
 HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
 #: The Panda's ready pose (rad), franka_ros's start pose: elbow up, tool pointing down.
 PANDA_READY = (0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4)
+#: The pose a plant starts in, by kinematic family (``robot.family.name``).
+READY_POSTURES = {"ur": HOME, "panda": PANDA_READY}
 
 #: Largest ``bandwidth * timestep`` of the servo; coarser timesteps get a slower servo.
 _MAX_BANDWIDTH_STEP = 0.125
@@ -68,14 +69,18 @@ class StepInfo:
     dropped: str | None = None
 
 
-def home_configuration(robot: RobotParams | ArmParams) -> np.ndarray:
-    """The pose (n,) (rad) a :class:`Plant` of ``robot`` starts in: :data:`HOME` for a UR
-    (also as an ``ArmParams``), :data:`PANDA_READY` for the Panda; the middle of the joint
-    range for other arms, or if that pose is outside ``robot``'s joint limits."""
-    if not isinstance(robot, (RobotParams, ArmParams)):
-        raise ValueError(f"robot must be a RobotParams or an ArmParams, got {type(robot).__name__}")
+def home_configuration(robot: RobotParams) -> np.ndarray:
+    """The pose (n,) (rad) a :class:`Plant` of ``robot`` starts in: its family's entry of
+    :data:`READY_POSTURES` (:data:`HOME` for a UR-structure arm, :data:`PANDA_READY` for the
+    Panda); the middle of the joint range for an arm of no known family, or if that pose is
+    outside ``robot``'s joint limits."""
+    if not isinstance(robot, RobotParams):
+        raise ValueError(f"robot must be a RobotParams, got {type(robot).__name__}")
     lo, hi = np.array(robot.q_min), np.array(robot.q_max)
-    named = {PANDA.name: PANDA_READY, **{name: HOME for name in ROBOTS}}.get(robot.name)
+    try:
+        named = READY_POSTURES.get(robot.family.name)
+    except ValueError:  # no kinematic family matches the DH table
+        named = None
     if named is not None and len(named) == robot.dof:
         q = np.array(named)
         if np.all((lo <= q) & (q <= hi)):
@@ -117,11 +122,11 @@ def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
 class Plant:
     """An arm in a work cell (:mod:`sim.scene`), stepped at the control period ``dt``.
 
-    ``robot``: the arm's parameters (:class:`~models.RobotParams` or
-    :class:`~models.ArmParams`); ``scene``: a :class:`sim.scene.Cell` (default:
-    :func:`sim.scene.pick_place_cell` of ``robot``); ``dt``: control period (s), a whole
-    number of physics steps ``timestep`` (s). The servo's bandwidth is
-    :data:`models.mjcf.SERVO_BANDWIDTH`, lowered for timesteps above 0.5 ms.
+    ``robot``: the arm's parameters (:class:`~models.RobotParams`); ``scene``: a
+    :class:`sim.scene.Cell` (default: :func:`sim.scene.pick_place_cell` of ``robot``);
+    ``dt``: control period (s), a whole number of physics steps ``timestep`` (s). The
+    servo's bandwidth is :data:`models.mjcf.SERVO_BANDWIDTH`, lowered for timesteps above
+    0.5 ms.
 
     ``model`` and ``data`` are MuJoCo's ``MjModel`` and ``MjData`` (for rendering and
     inspection); the arm's joints are the first ``dof`` of ``qpos`` and ``qvel``. ``home``:
@@ -130,16 +135,14 @@ class Plant:
 
     def __init__(
         self,
-        robot: RobotParams | ArmParams = UR10E,
+        robot: RobotParams = UR10E,
         scene: Cell | None = None,
         *,
         dt: float = 0.002,
         timestep: float = 0.0005,
     ):
-        if not isinstance(robot, (RobotParams, ArmParams)):
-            raise ValueError(
-                f"robot must be a RobotParams or an ArmParams, got {type(robot).__name__}"
-            )
+        if not isinstance(robot, RobotParams):
+            raise ValueError(f"robot must be a RobotParams, got {type(robot).__name__}")
         dt, timestep = float(dt), float(timestep)
         if not (math.isfinite(timestep) and timestep > 0.0):
             raise ValueError(f"timestep must be positive (s), got {timestep}")
@@ -174,9 +177,7 @@ class Plant:
         return cls(PANDA, scene, **kwargs)
 
     @classmethod
-    def from_robot(
-        cls, robot: RobotParams | ArmParams, scene: Cell | None = None, **kwargs
-    ) -> Plant:
+    def from_robot(cls, robot: RobotParams, scene: Cell | None = None, **kwargs) -> Plant:
         """The plant of ``robot`` in ``scene`` (keyword arguments of :class:`Plant`)."""
         return cls(robot, scene, **kwargs)
 

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from spherify.models import panda_singularities, singularities
-from spherify.models.arm import ArmParams
+
 from spherify.models.robots import RobotParams
 
 __all__ = ["plot_run", "plot_controllers"]
@@ -21,43 +21,45 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def _distances(q: np.ndarray, robot: RobotParams | ArmParams):
-    """Angles (deg) and distances (m) to the singular sets along ``q`` (N, n), by label."""
-    if isinstance(robot, ArmParams):  # the Panda's decoupled sets
-        m = panda_singularities.margins(q, robot)
-        angles = {
-            "elbow (q4 to q4s)": m["elbow"],
-            "wrist (q6 to a multiple of pi)": m["wrist"],
-        }
-        return angles, {"sqrt(Sigma) shoulder factor": m["shoulder"]}
-    m = singularities.margins(q, robot)
-    angles = {"elbow": np.sin(q[:, 2]), "wrist": np.sin(q[:, 4])}
-    lengths = {
-        "|S| structural shoulder": m["shoulder"],
-        "|a2 c2 + a3 c23| (paper's q2 set)": m["shoulder_decoupled"],
-    }
+def _distances(q: np.ndarray, robot: RobotParams):
+    """Distances to the singular sets of ``robot``'s family along ``q`` (N, n): angle sets
+    (deg) and metric sets (m), each by label, with its band (None for a model set)."""
+    angles, lengths = {}, {}
+    for s in robot.family.singular_sets(robot):
+        label = s.name if s.band is not None else f"{s.name} (model set, no band)"
+        value = np.abs(s.distances(q))
+        if s.unit == "rad":
+            band = None if s.band is None else math.degrees(s.band)
+            angles[label] = (np.degrees(value), band)
+        else:
+            lengths[label] = (value, s.band)
     return angles, lengths
 
 
-def plot_run(trace: dict, robot: RobotParams | ArmParams, path: Path, title: str = "") -> Path:
-    """Margins (elbow and wrist angle to the singular set in deg, shoulder distance in m) and
-    joint speeds over the limit, over time, for one run's ``trace`` (t, q, qd)."""
+def _plot_distances(ax, t: np.ndarray, series: dict, unit: str) -> None:
+    """The distances of ``series`` over ``t`` (s) on ``ax``, and each band once."""
+    bands = []
+    for label, (value, band) in series.items():
+        ax.plot(t, value, label=label, alpha=1.0 if band is not None else 0.7)
+        if band is not None and band not in bands:
+            bands.append(band)
+    for band in bands:
+        ax.axhline(band, color="r", ls="--", lw=1, label=f"band ({band:g} {unit})")
+    ax.set_ylim(bottom=0)
+    ax.legend(loc="upper right", fontsize=8)
+
+
+def plot_run(trace: dict, robot: RobotParams, path: Path, title: str = "") -> Path:
+    """Margins (angle sets' distances in deg, metric sets' in m, from the robot's family)
+    and joint speeds over the limit, over time, for one run's ``trace`` (t, q, qd)."""
     t, q, qd = np.asarray(trace["t"]), np.asarray(trace["q"]), np.asarray(trace["qd"])
     angles, lengths = _distances(q, robot)
     fig = Figure(figsize=(9, 6.5))
     ax1, ax2, ax3 = fig.subplots(3, 1, sharex=True)
-    for label, sine in angles.items():
-        ax1.plot(t, np.degrees(np.abs(np.arcsin(np.clip(sine, -1.0, 1.0)))), label=label)
-    ax1.axhline(2.0, color="r", ls="--", lw=1, label="band (2 deg)")
+    _plot_distances(ax1, t, angles, "deg")
     ax1.set_ylabel("angle to singular (deg)")
-    ax1.set_ylim(bottom=0)
-    ax1.legend(loc="upper right", fontsize=8)
-    for k, (label, value) in enumerate(lengths.items()):
-        ax2.plot(t, np.abs(value), label=label, alpha=1.0 if k == 0 else 0.7)
-    ax2.axhline(singularities.BANDS["shoulder"], color="r", ls="--", lw=1, label="band (0.02 m)")
+    _plot_distances(ax2, t, lengths, "m")
     ax2.set_ylabel("distance (m)")
-    ax2.set_ylim(bottom=0)
-    ax2.legend(loc="upper right", fontsize=8)
     ratio = np.abs(qd) / np.array(robot.qd_max)
     for j in range(robot.dof):
         ax3.plot(t, ratio[:, j], lw=0.8, label=f"q{j + 1}")

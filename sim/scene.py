@@ -1,4 +1,4 @@
-"""The pick-and-place work cell: an arm (a UR or a general :class:`~models.ArmParams`, e.g.
+"""The pick-and-place work cell: an arm (a UR or a general :class:`~models.RobotParams`, e.g.
 the Panda) on a pedestal in the middle of a table, free boxes,
 place targets, a vacuum gripper, lights and a camera (MJCF built from dataclasses;
 :func:`write_scene_asset` rewrites the committed ``models/mjcf/scene_pick_place.xml``).
@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-from spherify.models.arm import ArmParams
+
 from spherify.models.mjcf import (
     COLLISION_BITS,
     SERVO_BANDWIDTH,
@@ -189,7 +189,7 @@ class Cell:
             half = _finite(self.table_half, "table_half", 1, positive=True)[0]
             object.__setattr__(self, "table_half", half)
 
-    def table_half_for(self, robot: RobotParams | ArmParams) -> float:
+    def table_half_for(self, robot: RobotParams) -> float:
         """Half side (m) of the table for ``robot``."""
         return self.table_half if self.table_half is not None else 0.85 * robot.reach + 0.05
 
@@ -206,7 +206,7 @@ class Cell:
         )
 
 
-def pick_place_cell(robot: RobotParams | ArmParams = UR10E) -> Cell:
+def pick_place_cell(robot: RobotParams = UR10E) -> Cell:
     """The default cell: three boxes (small, medium, large) on the +x side of the base and
     three targets on the -x side, at distances scaled by ``robot.reach``."""
     k = robot.reach / UR10E.reach
@@ -251,7 +251,7 @@ def _camera_axes(pos: np.ndarray, lookat: np.ndarray) -> str:
     return _vec(x, y)
 
 
-def _add_tool(wrist: ET.Element, robot: RobotParams | ArmParams, tool: VacuumGripper) -> None:
+def _add_tool(wrist: ET.Element, robot: RobotParams, tool: VacuumGripper) -> None:
     """The gripper body at the flange (in the last link, z out of the flange)."""
     pose = pose_attrib(flange_offset(robot))
     body = _sub(wrist, "body", name=TOOL_BODY, **pose, gravcomp="1")
@@ -278,7 +278,7 @@ def _add_tool(wrist: ET.Element, robot: RobotParams | ArmParams, tool: VacuumGri
 
 
 def cell_mjcf(
-    robot: RobotParams | ArmParams = UR10E,
+    robot: RobotParams = UR10E,
     cell: Cell | None = None,
     *,
     timestep: float = 0.0005,
@@ -295,10 +295,23 @@ def cell_mjcf(
     timestep = _finite(timestep, "timestep", 1, positive=True)[0]
     tcp = None if cell.tool is None else cell.tool.tcp_pose()
     arm = robot_tree(robot, tcp=tcp, servo_bandwidth=servo_bandwidth)
-    table_top = cell.table_height
-    half = cell.table_half_for(robot)
-    base_z = cell.base_height()
+    root = _root(robot, arm, timestep)
+    world = _sub(root, "worldbody")
+    _add_environment(world, robot, cell)
+    base = arm.find("worldbody/body[@name='base']")
+    base.set("pos", _vec(0, 0, cell.base_height()))
+    world.append(base)
+    if cell.tool is not None:
+        _add_tool(base.find(f".//body[@name='{link_names(robot)[-1]}']"), robot, cell.tool)
+    _add_objects(world, cell)
+    root.append(arm.find("actuator"))
+    _add_welds(root, cell)
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="unicode") + "\n"
 
+
+def _root(robot: RobotParams, arm: ET.Element, timestep: float) -> ET.Element:
+    """The model's root: compiler, options, visual settings, the arm's defaults, assets."""
     root = ET.Element("mujoco", model=f"{robot.name}_pick_place")
     _sub(root, "compiler", angle="radian", autolimits="true")
     option = _sub(root, "option", timestep=_num(timestep), integrator="implicitfast")
@@ -336,7 +349,14 @@ def cell_mjcf(
     _sub(asset, "material", name="steel", rgba="0.45 0.47 0.5 1", specular="0.6")
     root.append(asset)
 
-    world = _sub(root, "worldbody")
+    return root
+
+
+def _add_environment(world: ET.Element, robot: RobotParams, cell: Cell) -> None:
+    """Lights, floor, table with legs, pedestal and camera, scaled by ``robot.reach``."""
+    table_top = cell.table_height
+    half = cell.table_half_for(robot)
+    base_z = cell.base_height()
     reach = robot.reach
     _sub(
         world,
@@ -397,12 +417,10 @@ def cell_mjcf(
     cam = lookat + 1.9 * reach * np.array([0.45, -0.75, 0.5])
     _sub(world, "camera", name=CAMERA, pos=_vec(cam), xyaxes=_camera_axes(cam, lookat), fovy="45")
 
-    base = arm.find("worldbody/body[@name='base']")
-    base.set("pos", _vec(0, 0, base_z))
-    world.append(base)
-    if cell.tool is not None:
-        _add_tool(base.find(f".//body[@name='{link_names(robot)[-1]}']"), robot, cell.tool)
 
+def _add_objects(world: ET.Element, cell: Cell) -> None:
+    """The free boxes and the target markers on the table."""
+    table_top = cell.table_height
     for box in cell.boxes:
         body = _sub(
             world,
@@ -435,7 +453,9 @@ def cell_mjcf(
             group="0",
         )
 
-    root.append(arm.find("actuator"))
+
+def _add_welds(root: ET.Element, cell: Cell) -> None:
+    """One inactive weld per box between the gripper and the box (the vacuum)."""
     if cell.tool is not None and cell.boxes:
         equality = _sub(root, "equality")
         for box in cell.boxes:
@@ -448,8 +468,6 @@ def cell_mjcf(
                 active="false",
                 solref=_vec(WELD_SOLREF),
             )
-    ET.indent(root, space="  ")
-    return ET.tostring(root, encoding="unicode") + "\n"
 
 
 def write_scene_asset() -> Path:

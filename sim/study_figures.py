@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+
 from spherify.models.decoupled import DecoupledModel
 from spherify.models.q2_curve import q2_singular
 from spherify.models.robots import UR10E, RobotParams

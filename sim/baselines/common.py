@@ -5,44 +5,36 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from spherify.controller.controller import rotation_error
-from spherify.controller.ur_kinematics import UrKinematics
-from spherify.models.arm import ArmParams
-from spherify.models.chain import ChainModel
+
 from spherify.models.robots import RobotParams
+from spherify.models.se3 import rotation_error_floats as rotation_error
 
 __all__ = ["TwistLaw", "scale_to_speed_limits"]
 
 
 class TwistLaw:
     """The same task law as our controller's: ``v = twist_ff + kp e``, capped at ``v_max``
-    (m/s) and ``w_max`` (rad/s), with the TCP Jacobian (6, n) from the closed-form UR
-    kinematics or, for an :class:`ArmParams`, its DH chain (``tcp_offset``: 4x4 flange ->
+    (m/s) and ``w_max`` (rad/s), with the TCP Jacobian (6, n) from the float kinematics of
+    the robot's family (``robot.family.float_kinematics``; ``tcp_offset``: 4x4 flange ->
     TCP)."""
 
     def __init__(
         self,
-        robot: RobotParams | ArmParams,
+        robot: RobotParams,
         kp: float = 10.0,
         v_max: float = 1.5,
         w_max: float = 3.0,
         tcp_offset=None,
     ):
-        if isinstance(robot, ArmParams):
-            self._chain = ChainModel(robot)
-            self._tcp = np.eye(4) if tcp_offset is None else np.asarray(tcp_offset, dtype=float)
-        else:
-            self._chain, self._kin = None, UrKinematics(robot, tcp_offset)
+        self.n = robot.dof
+        self._kin = robot.family.float_kinematics(robot, tcp_offset)
         self.kp, self.v_max, self.w_max = kp, v_max, w_max
 
     def pose_and_jacobian(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """TCP position (3,) m, rotation (3, 3) and Jacobian (6, n) at ``q`` (rad)."""
-        q = np.asarray(q, dtype=float)
-        if self._chain is not None:
-            T, J = self._chain.fk_and_jacobian(q, self._tcp)
-            return T[:3, 3], T[:3, :3], J
-        s = self._kin.evaluate(q, with_decoupled=False)
-        return s.p, s.R, s.J
+        q = q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q]
+        p, R, J = self._kin.pose_jacobian(q)
+        return np.array(p), np.array(R).reshape(3, 3), np.array(J).reshape(6, self.n)
 
     def __call__(self, q, target_pose, twist=None):
         """``(v_des (6,), J (6, n))`` at ``q`` for the target pose (4, 4)."""

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from spherify.models.arm import ArmParams
+
 from spherify.models.robots import RobotParams
 
 from .common import TwistLaw, scale_to_speed_limits
@@ -22,7 +22,7 @@ class DlsBaseline:
 
     def __init__(
         self,
-        robot: RobotParams | ArmParams,
+        robot: RobotParams,
         dt: float = 0.002,
         eps: float = 0.05,
         lambda_max: float = 0.05,

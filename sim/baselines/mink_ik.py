@@ -8,7 +8,7 @@ import mink
 import mujoco
 import numpy as np
 from qpsolvers.warnings import SparseConversionWarning
-from spherify.models.arm import ArmParams
+
 from spherify.models.mjcf import robot_mjcf
 from spherify.models.robots import RobotParams
 
@@ -29,7 +29,7 @@ class MinkBaseline:
 
     def __init__(
         self,
-        robot: RobotParams | ArmParams,
+        robot: RobotParams,
         dt: float = 0.002,
         solver: str = "daqp",
         kp: float = 10.0,

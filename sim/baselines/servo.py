@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from spherify.models.arm import ArmParams
+
 from spherify.models.robots import RobotParams
 
 from .common import TwistLaw, scale_to_speed_limits
@@ -26,7 +26,7 @@ class ServoBaseline:
 
     def __init__(
         self,
-        robot: RobotParams | ArmParams,
+        robot: RobotParams,
         dt: float = 0.002,
         lower: float = 17.0,
         hard: float = 30.0,

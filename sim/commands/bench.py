@@ -7,6 +7,7 @@ import argparse
 import time
 
 import numpy as np
+
 from spherify.sim.latency import format_rows, run_latency_benchmark
 from spherify.sim.scenarios.pick_place import run_pick_place
 

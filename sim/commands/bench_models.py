@@ -17,11 +17,12 @@ import platform
 import timeit
 
 import numpy as np
+
+from spherify import models
 from spherify.models import ik
 from spherify.models.singularities import margins_with_gradients
 from spherify.sim.cli import CliError
-
-from spherify import models
+from spherify.sim.commands.common import require_task
 
 HELP = "Time FK, Jacobians, singularity margins with gradients and IK (one config and a batch)."
 
@@ -73,6 +74,7 @@ def _cases(robot: models.RobotParams, q: np.ndarray, Q: np.ndarray):
 
 def run(args: argparse.Namespace) -> int:
     robot = models.get_robot(args.robot)
+    require_task(robot, "decoupled", "spherify bench-models (the decoupled model's timings)")
     if args.batch < 1:
         raise CliError(f"--batch must be >= 1, got {args.batch}")
     if args.repeat < 1:

@@ -7,25 +7,48 @@ import json
 import math
 from pathlib import Path
 
-from spherify.models.arm import ARMS, ArmParams
 from spherify.models.robots import ROBOTS, UR10E, RobotParams
 from spherify.sim.cli import CliError
 
-__all__ = ["add_robot", "robot_named", "add_output", "output_dir", "write_json", "fmt"]
+__all__ = [
+    "add_robot",
+    "robot_named",
+    "require_task",
+    "add_output",
+    "output_dir",
+    "write_json",
+    "fmt",
+]
 
 
 def add_robot(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--robot",
-        choices=sorted(ROBOTS) + sorted(ARMS),
+        choices=sorted(ROBOTS),
         default=UR10E.name,
-        help="built-in robot model (the UR e-Series, or the 7-DoF panda)",
+        help="built-in robot model (models.ROBOTS: the UR e-Series, the 7-DoF panda)",
     )
 
 
-def robot_named(name: str) -> RobotParams | ArmParams:
-    """The built-in robot ``name`` of ``--robot``: a UR's RobotParams, the Panda's ArmParams."""
-    return ARMS[name] if name in ARMS else ROBOTS[name]
+def robot_named(name: str) -> RobotParams:
+    """The built-in robot ``name`` of ``--robot`` (``models.ROBOTS``); a CliError if no
+    kinematic family has its structure."""
+    robot = ROBOTS[name]
+    try:
+        robot.family  # noqa: B018 (looked up once, here, so that a problem is one line)
+    except ValueError as exc:
+        raise CliError(f"--robot {name}: {exc}") from exc
+    return robot
+
+
+def require_task(robot: RobotParams, task: str, what: str) -> None:
+    """A CliError unless ``robot``'s kinematic family has the controller task ``task``
+    (``robot.family.tasks``); ``what``: the option or command that needs it."""
+    if task not in robot.family.tasks:
+        raise CliError(
+            f"{what} is not available for {robot.name}: its kinematic family "
+            f"({robot.family.name}) has no {task!r} task"
+        )
 
 
 def add_output(parser: argparse.ArgumentParser, default: str) -> None:

@@ -4,19 +4,17 @@ from __future__ import annotations
 
 import argparse
 
-from spherify.models.arm import ArmParams
-from spherify.sim.cli import CliError
-from spherify.sim.controllers import CONTROLLERS, check_available, resolve_names
-from spherify.sim.scenarios.paths import PATH_NAMES, build_path, path_names, run_path
 from tqdm import tqdm
+
+from spherify.sim.cli import CliError
+from spherify.sim.controllers import BASELINES, CONTROLLERS, check_available, ours, resolve_names
+from spherify.sim.scenarios.paths import PATH_NAMES, build_path, path_names, run_path
 
 from .common import add_output, add_robot, fmt, output_dir, robot_named, write_json
 
 __all__ = ["HELP", "add_arguments", "run", "format_table"]
 
 HELP = "Run TCP paths through each singular band with ours and the baselines."
-_DEFAULT_CONTROLLERS = ("spherify-tcp", "spherify-decoupled", "mink", "dls", "servo")
-_ARM_DEFAULT_CONTROLLERS = ("spherify-tcp", "mink", "dls", "servo")  # 7 DoF: no decoupled task
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -25,27 +23,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--path",
         action="append",
         choices=PATH_NAMES,
-        help="path to run (repeatable; default all of the robot's; q2_model is UR-only)",
+        help="path to run (repeatable; default all of the robot's family's suite; q2_model is"
+        " the UR family's)",
     )
     parser.add_argument(
         "--controller",
         action="append",
         choices=CONTROLLERS,
-        help="controller (repeatable; default: both of ours and every baseline)",
+        help="controller (repeatable; default: ours with every task of the robot's family and"
+        " every baseline)",
     )
     add_output(parser, "out/paths")
 
 
 def run(args: argparse.Namespace) -> int:
     robot = robot_named(args.robot)
-    arm = isinstance(robot, ArmParams)
     names = args.path or list(path_names(robot))
     unknown = sorted(set(names) - set(path_names(robot)))
     if unknown:
         raise CliError(f"--path {unknown[0]}: not a path of {robot.name}")
-    controllers = resolve_names(
-        args.controller or (_ARM_DEFAULT_CONTROLLERS if arm else _DEFAULT_CONTROLLERS)
-    )
+    controllers = resolve_names(args.controller or [*ours(robot), *BASELINES])
     check_available(controllers, robot)
     out = output_dir(args.out)
     rows = []

@@ -7,11 +7,12 @@ import math
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+from tqdm import tqdm
+
 from spherify.sim.cli import CliError
 from spherify.sim.controllers import CONTROLLERS, check_available, resolve_names
 from spherify.sim.plots import plot_controllers, plot_run
 from spherify.sim.scenarios.pick_place import run_pick_place
-from tqdm import tqdm
 
 from .common import add_output, add_robot, fmt, output_dir, robot_named, write_json
 

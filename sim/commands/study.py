@@ -26,6 +26,8 @@ from spherify.models.study import (
 from spherify.sim.cli import CliError
 from spherify.sim.study_figures import write_figures
 
+from .common import require_task
+
 __all__ = ["HELP", "add_arguments", "run", "format_report"]
 
 HELP = "Recompute the paper's singularity study (Eqs. 13/16, Tables 1-3, 5, 6, Figs. 3-5)."
@@ -63,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise CliError(f"--out {args.out}: cannot create the directory ({exc.strerror})") from exc
     robot = ROBOTS[args.robot]
+    require_task(robot, "decoupled", "spherify study (the paper's decoupled model)")
     t0 = time.perf_counter()
     result = run_study(robot, args.samples, args.seed)
     t1 = time.perf_counter()

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import ruckig
-from spherify.controller.controller import rotation_error
+
+from spherify.models.se3 import rotation_error_floats as rotation_error
 
 from .reference import axis_angle_matrix
 

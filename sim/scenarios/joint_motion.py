@@ -5,9 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import ruckig
-from spherify.controller.ur_kinematics import UrKinematics
-from spherify.models.arm import ArmParams
-from spherify.models.chain import ChainModel
+
 from spherify.models.robots import RobotParams
 
 __all__ = ["JointMove"]
@@ -15,12 +13,12 @@ __all__ = ["JointMove"]
 
 class JointMove:
     """Rest-to-rest, time-synchronised joint move from ``q_start`` to ``q_goal`` (rad) at
-    ``speed_fraction`` of the robot's speed and acceleration limits (any number of joints:
-    a UR's closed-form kinematics or an :class:`ArmParams` chain)."""
+    ``speed_fraction`` of the robot's speed and acceleration limits (any number of joints;
+    the TCP reference from the float kinematics of the robot's family)."""
 
     def __init__(
         self,
-        robot: RobotParams | ArmParams,
+        robot: RobotParams,
         q_start,
         q_goal,
         tcp_offset=None,
@@ -28,13 +26,8 @@ class JointMove:
         jerk: float = 20.0,
     ):
         n = robot.dof
-        if isinstance(robot, ArmParams):
-            chain = ChainModel(robot)
-            tcp = np.eye(4) if tcp_offset is None else np.asarray(tcp_offset, dtype=float)
-            self._pose_jacobian = lambda q: chain.fk_and_jacobian(q, tcp)
-        else:
-            kin = UrKinematics(robot, tcp_offset)
-            self._pose_jacobian = self._ur_pose_jacobian(kin)
+        kin = robot.family.float_kinematics(robot, tcp_offset)
+        self._pose_jacobian = self._float_pose_jacobian(kin, n)
         inp = ruckig.InputParameter(n)
         inp.current_position = [float(v) for v in q_start]
         inp.target_position = [float(v) for v in q_goal]
@@ -48,12 +41,12 @@ class JointMove:
         self.duration = float(self._trajectory.duration)
 
     @staticmethod
-    def _ur_pose_jacobian(kin: UrKinematics):
-        def pose_jacobian(q):
-            s = kin.evaluate(q, with_decoupled=False)
+    def _float_pose_jacobian(kin, n: int):
+        def pose_jacobian(q: np.ndarray):
+            p, R, J = kin.pose_jacobian(q.tolist())
             T = np.eye(4)
-            T[:3, :3], T[:3, 3] = s.R, s.p
-            return T, s.J
+            T[:3, :3], T[:3, 3] = np.array(R).reshape(3, 3), p
+            return T, np.array(J).reshape(6, n)
 
         return pose_jacobian
 

@@ -1,7 +1,10 @@
 """The singular-path suite: scripted TCP paths that run through or into each band.
 
-Every path is built for any UR robot from its parameters (base frame = DH frame 0, TCP =
-flange), as a :class:`~sim.scenarios.reference.WaypointPath` and a start configuration:
+Each kinematic family has its suite (:data:`PATH_SUITES`, keyed by ``robot.family.name``),
+built for any arm of the family from its parameters (base frame = DH frame 0, TCP = flange),
+as a :class:`~sim.scenarios.reference.WaypointPath` and a start configuration.
+
+For a UR-structure arm (the UR e-Series, or a user's own DH table: ``models.ur_robot``):
 
 * ``wrist``: a straight sideways line, orientation fixed, past a pose with ``q5 = 0``:
   moving the TCP sideways turns the arm plane, so the joint-6 axis passes within 1 deg of
@@ -16,8 +19,8 @@ flange), as a :class:`~sim.scenarios.reference.WaypointPath` and a start configu
   base axis (the paper's ``q2 = f(q3)`` set) while ``|S| > 0.06 m``: a model-only singularity;
 * ``combined``: the wrist line, then across the base axis, then out beyond full stretch.
 
-For a 7-DoF arm (``models.PANDA``, an :class:`~models.arm.ArmParams`) the paths run into
-its decoupled sets (``models.panda_singularities``); the arm's redundancy lets a controller
+For the 7-DoF Panda (``models.PANDA``) the paths run into its decoupled sets
+(``models.panda_singularities``); the arm's redundancy lets a controller
 keep the TCP on some of them while it stays out of the bands:
 
 * ``wrist``: the TCP path of a joint motion that sweeps q5 from -0.3 to 0.3 rad while q6
@@ -38,12 +41,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
-from spherify.models import ik
-from spherify.models.arm import ArmParams
-from spherify.models.chain import ChainModel
-from spherify.models.robots import RobotParams
 
 from spherify import models
+from spherify.models.robots import RobotParams
 
 from ..controllers import make_controller
 from ..metrics import RunRecorder
@@ -51,11 +51,15 @@ from ..plant import Plant
 from ..scene import empty_cell
 from .reference import WaypointPath, axis_angle_matrix, tool_down
 
-__all__ = ["PATH_NAMES", "ARM_PATH_NAMES", "SingularPath", "build_path", "path_names", "run_path"]
+__all__ = [
+    "PATH_NAMES",
+    "PATH_SUITES",
+    "SingularPath",
+    "build_path",
+    "path_names",
+    "run_path",
+]
 
-PATH_NAMES = ("wrist", "elbow", "shoulder", "q2_model", "combined")
-#: The paths of a 7-DoF arm (the q2 = f(q3) set is the UR's).
-ARM_PATH_NAMES = ("wrist", "elbow", "shoulder", "combined")
 _SETTLE_S = 0.5  # s of holding the last pose after the reference ends
 _DONE_M = 0.01  # TCP error (m) that counts as "arrived"
 _STALL_SPEED = 1e-3  # rad/s: a command below this on every joint is a standstill
@@ -70,10 +74,21 @@ class SingularPath:
 
 
 def _start(robot: RobotParams, pose: np.ndarray, q_ref) -> np.ndarray:
-    q = ik.nearest(pose, robot, np.asarray(q_ref, dtype=float))
+    q = robot.family.ik_nearest(pose, robot, np.asarray(q_ref, dtype=float))
     if q is None:
         raise ValueError(f"path start is out of reach of {robot.name}")
     return q
+
+
+def _from_ik(builder):
+    """A builder of (poses, durations, q0) from one of (poses, durations, q_ref): the start
+    configuration is the IK solution of the first pose nearest ``q_ref``."""
+
+    def build(robot: RobotParams):
+        poses, durations, q_ref = builder(robot)
+        return poses, durations, _start(robot, poses[0], q_ref)
+
+    return build
 
 
 def _wrist(robot: RobotParams):
@@ -144,86 +159,98 @@ def _combined(robot: RobotParams):
     return [wp[0], wp[1], sp[0], sp[1], end], [wd[0], 2.0, 3.0, 3.0], q_ref
 
 
-_BUILDERS = {
-    "wrist": (_wrist, "sideways line past q5 = 0 (1 deg off), orientation fixed"),
-    "elbow": (_elbow, "radial line to 0.2 m beyond full stretch"),
-    "shoulder": (_shoulder, "line across over the base axis, tool down"),
-    "q2_model": (_q2_model, "B across the base axis (paper's q2 = f(q3) set), |S| > 0.06 m"),
-    "combined": (_combined, "wrist line, across the base, beyond full stretch"),
+_UR_PATHS = {
+    "wrist": (_from_ik(_wrist), "sideways line past q5 = 0 (1 deg off), orientation fixed"),
+    "elbow": (_from_ik(_elbow), "radial line to 0.2 m beyond full stretch"),
+    "shoulder": (_from_ik(_shoulder), "line across over the base axis, tool down"),
+    "q2_model": (
+        _from_ik(_q2_model),
+        "B across the base axis (paper's q2 = f(q3) set), |S| > 0.06 m",
+    ),
+    "combined": (_from_ik(_combined), "wrist line, across the base, beyond full stretch"),
 }
 
 
-def _joint_sweep(chain: ChainModel, *qs, samples: int = 9, duration: float = 3.0):
+def _joint_sweep(robot: RobotParams, *qs, samples: int = 9, duration: float = 3.0):
     """TCP poses of the piecewise-straight joint motion through ``qs`` (rad), ``samples``
     poses per segment; returns (poses, durations, start configuration)."""
     segments = [np.linspace(a, b, samples)[:-1] for a, b in zip(qs[:-1], qs[1:])]
     path = np.vstack([*segments, np.asarray(qs[-1])[None]])
     n = len(path) - 1
-    return list(chain.fk(path)), [duration / n] * n, np.array(qs[0], dtype=float)
+    poses = list(models.DHModel(robot).fk(path))
+    return poses, [duration / n] * n, np.array(qs[0], dtype=float)
 
 
-def _arm_wrist(chain: ChainModel):
+def _panda_wrist(robot: RobotParams):
     q = np.array([0.2, -0.3, 0.0, -2.0, 0.0, math.pi - math.radians(1.0), 0.8])
     side = np.array([0.0, 0.0, 0.0, 0.0, 0.3, 0.0, 0.0])
     back = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.4 - math.radians(1.0), 0.0])
-    return _joint_sweep(chain, q - side - back, q, q + side - back, samples=5)
+    return _joint_sweep(robot, q - side - back, q, q + side - back, samples=5)
 
 
-def _arm_shoulder(chain: ChainModel):
+def _panda_shoulder(robot: RobotParams):
     q = np.array([0.0, 0.0, math.pi / 2, -1.6, 0.0, 1.6, 0.8])
-    return _joint_sweep(chain, q - [0, 0.4, 0, 0, 0, 0, 0], q + [0, 0.4, 0, 0, 0, 0, 0])
+    return _joint_sweep(robot, q - [0, 0.4, 0, 0, 0, 0, 0], q + [0, 0.4, 0, 0, 0, 0, 0])
 
 
-def _arm_elbow(chain: ChainModel):
+def _panda_elbow(robot: RobotParams):
     q = np.array([0.0, 0.3, 0.0, -1.5, 0.0, 1.8, 0.8])
-    a = chain.fk(q)
-    shoulder = chain.frames(q)[1, :3, 3]  # axes 1-3 meet at the origin of frame 1
+    dh = models.DHModel(robot)
+    a = dh.fk(q)
+    shoulder = dh.frames(q)[1, :3, 3]  # axes 1-3 meet at the origin of frame 1
     radial = (a[:3, 3] - shoulder) / np.linalg.norm(a[:3, 3] - shoulder)
     b = a.copy()
     b[:3, 3] += 0.5 * radial
     return [a, b], [3.0], q
 
 
-def _arm_combined(chain: ChainModel):
-    wp, wd, q0 = _arm_wrist(chain)
-    sp, sd, _ = _arm_shoulder(chain)
-    ep, ed, _ = _arm_elbow(chain)
+def _panda_combined(robot: RobotParams):
+    wp, wd, q0 = _panda_wrist(robot)
+    sp, sd, _ = _panda_shoulder(robot)
+    ep, ed, _ = _panda_elbow(robot)
     return [*wp, *sp, *ep], [*wd, 2.0, *sd, 2.0, *ed], q0
 
 
-_ARM_BUILDERS = {
-    "wrist": (_arm_wrist, "joint motion sweeping q5 with q6 1 deg from pi half way"),
-    "elbow": (_arm_elbow, "radial line from the shoulder, 0.5 m, beyond full stretch"),
-    "shoulder": (_arm_shoulder, "joint motion turning q2 through 0 at q3 = pi/2"),
-    "combined": (_arm_combined, "wrist path, shoulder path, beyond full stretch"),
+_PANDA_PATHS = {
+    "wrist": (_panda_wrist, "joint motion sweeping q5 with q6 1 deg from pi half way"),
+    "elbow": (_panda_elbow, "radial line from the shoulder, 0.5 m, beyond full stretch"),
+    "shoulder": (_panda_shoulder, "joint motion turning q2 through 0 at q3 = pi/2"),
+    "combined": (_panda_combined, "wrist path, shoulder path, beyond full stretch"),
 }
 
+#: The path suite of each kinematic family (``robot.family.name``): name -> (builder of
+#: ``(poses, durations, q0)`` from the robot, description).
+PATH_SUITES = {"ur": _UR_PATHS, "panda": _PANDA_PATHS}
+#: Every path name of some suite (the UR's suite has them all).
+PATH_NAMES = tuple(dict.fromkeys(name for suite in PATH_SUITES.values() for name in suite))
 
-def path_names(robot: RobotParams | ArmParams) -> tuple[str, ...]:
-    """The names of the paths built for ``robot``."""
-    return ARM_PATH_NAMES if isinstance(robot, ArmParams) else PATH_NAMES
+
+def _suite(robot: RobotParams) -> dict:
+    family = robot.family.name
+    if family not in PATH_SUITES:
+        raise ValueError(f"{robot.name}: no singular-path suite for the {family} family")
+    return PATH_SUITES[family]
 
 
-def build_path(name: str, robot: RobotParams | ArmParams = models.UR10E) -> SingularPath:
+def path_names(robot: RobotParams) -> tuple[str, ...]:
+    """The names of the paths built for ``robot`` (its family's suite)."""
+    return tuple(_suite(robot))
+
+
+def build_path(name: str, robot: RobotParams = models.UR10E) -> SingularPath:
     """The path called ``name`` (one of :func:`path_names` of ``robot``) for ``robot``."""
-    names = path_names(robot)
-    if name not in names:
-        raise ValueError(f"unknown path {name!r} for {robot.name}; choose from {', '.join(names)}")
-    if isinstance(robot, ArmParams):
-        builder, description = _ARM_BUILDERS[name]
-        poses, durations, q0 = builder(ChainModel(robot))
-        return SingularPath(name, WaypointPath(poses, durations), q0, description)
-    builder, description = _BUILDERS[name]
-    poses, durations, q_ref = builder(robot)
-    reference = WaypointPath(poses, durations)
-    q0 = _start(robot, reference.poses[0], q_ref)
-    return SingularPath(name, reference, q0, description)
+    suite = _suite(robot)
+    if name not in suite:
+        raise ValueError(f"unknown path {name!r} for {robot.name}; choose from {', '.join(suite)}")
+    builder, description = suite[name]
+    poses, durations, q0 = builder(robot)
+    return SingularPath(name, WaypointPath(poses, durations), q0, description)
 
 
 def run_path(
     path: SingularPath,
     controller_name: str,
-    robot: RobotParams | ArmParams = models.UR10E,
+    robot: RobotParams = models.UR10E,
     plant: Plant | None = None,
 ) -> dict:
     """Run ``path`` with ``controller_name`` on the MuJoCo plant; one row of metrics."""

@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from spherify.controller.controller import rotation_error
+
 from spherify.models.se3 import rot_x
+from spherify.models.se3 import rotation_error_floats as rotation_error
 
 __all__ = ["WaypointPath", "axis_angle_matrix"]
 

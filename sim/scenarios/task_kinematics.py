@@ -1,11 +1,12 @@
-"""What the pick-and-place scenario asks of a robot's kinematics, for a UR and for the Panda.
+"""What the pick-and-place scenario asks of a robot's kinematics, per kinematic family.
 
-:func:`task_kinematics` gives an object with the same methods for either arm: the flange
-pose of a configuration, the IK solution nearest a reference (UR: the analytic branches,
-:mod:`models.ik`; Panda: :func:`models.arm_ik.solve_nearest`, off its decoupled sets), the
-posture facing an azimuth, the natural tool yaw there, and a configuration next to the
+:func:`task_kinematics` gives an object with the same methods for every arm, from the one
+table :data:`TASK_KINEMATICS` keyed by ``robot.family.name``: the flange pose of a
+configuration (``DHModel``), the IK solution nearest a reference (``robot.family.ik_nearest``:
+the UR's analytic branches; the Panda's numerical IK, off its decoupled sets), the posture
+facing an azimuth, the natural tool yaw there, and a configuration next to the
 wrist-singular set for the scan move. Angles in rad, lengths in m, poses (4, 4) in the base
-frame.
+frame. A new family's pick-and-place is one more class in :data:`TASK_KINEMATICS`.
 """
 
 from __future__ import annotations
@@ -13,15 +14,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from spherify.models import DHModel, ik, panda_singularities
-from spherify.models.arm import ArmParams
-from spherify.models.arm_ik import solve_nearest
-from spherify.models.chain import ChainModel
+
+from spherify.models import DHModel, ik
 from spherify.models.robots import RobotParams
 
 from ..plant import PANDA_READY
 
-__all__ = ["task_kinematics", "UrTaskKinematics", "ArmTaskKinematics"]
+__all__ = [
+    "task_kinematics",
+    "TASK_KINEMATICS",
+    "UrTaskKinematics",
+    "PandaTaskKinematics",
+]
 
 
 class UrTaskKinematics:
@@ -48,7 +52,8 @@ class UrTaskKinematics:
         return q
 
     def nearest(self, flange_pose, q_ref) -> np.ndarray | None:
-        return ik.nearest(flange_pose, self.robot, np.asarray(q_ref, dtype=float))
+        q_ref = np.asarray(q_ref, dtype=float)
+        return self.robot.family.ik_nearest(flange_pose, self.robot, q_ref)
 
     def reachable(self, flange_pose, elbow_deg: float) -> bool:
         """Some IK solution with the elbow at least ``elbow_deg`` from stretched."""
@@ -68,7 +73,7 @@ class UrTaskKinematics:
         return np.array([azimuth + math.pi, -1.7, 1.7 + fold, -1.57 - fold, -tilt, 0.0])
 
 
-class ArmTaskKinematics:
+class PandaTaskKinematics:
     """The Panda: numerical IK near a posture facing the target, kept off its decoupled sets
     by at least twice the controller's thresholds (8 deg, 8 deg, 0.09 m)."""
 
@@ -76,17 +81,16 @@ class ArmTaskKinematics:
     HOME = np.array(PANDA_READY)
     _SAFE = (math.sin(math.radians(8.0)), math.sin(math.radians(8.0)), 0.09)
 
-    def __init__(self, arm: ArmParams):
-        panda_singularities.elbow_angles(arm)  # checks the Panda's structure
+    def __init__(self, arm: RobotParams):
         self.robot = arm
-        self._chain = ChainModel(arm)
+        self._dh = DHModel(arm)
         self.shoulder_height = arm.d[0]
         self.shoulder_radius = 0.0  # no unreachable cylinder around the base axis
         #: Azimuths (rad) the arm faces with q1 inside its limits (0.3 rad to spare).
         self.max_azimuth = min(-arm.q_min[0], arm.q_max[0]) - 0.3
 
     def fk(self, q) -> np.ndarray:
-        return self._chain.fk(q)
+        return self._dh.fk(q)
 
     def facing(self, azimuth: float) -> np.ndarray:
         q = self.HOME.copy()
@@ -95,7 +99,7 @@ class ArmTaskKinematics:
 
     def _off_the_sets(self, q, elbow_sin: float = 0.0) -> bool:
         """At least the safe distances from every set, and ``elbow_sin`` from the elbow's."""
-        m = panda_singularities.margins(q, self.robot)
+        m = self.robot.family.margins(q, self.robot)
         e, w, s = self._SAFE
         return (
             abs(float(m["elbow"])) >= max(e, elbow_sin)
@@ -104,7 +108,10 @@ class ArmTaskKinematics:
         )
 
     def nearest(self, flange_pose, q_ref) -> np.ndarray | None:
-        return solve_nearest(flange_pose, self.robot, q_ref, accept=self._off_the_sets)
+        return self._ik(flange_pose, q_ref, accept=self._off_the_sets)
+
+    def _ik(self, flange_pose, q_ref, **options) -> np.ndarray | None:
+        return self.robot.family.ik_nearest(flange_pose, self.robot, q_ref, **options)
 
     def reachable(self, flange_pose, elbow_deg: float) -> bool:
         """Some IK solution off the sets with the elbow at least ``elbow_deg`` from
@@ -116,7 +123,7 @@ class ArmTaskKinematics:
             return self._off_the_sets(q, elbow_sin)
 
         q_ref = self.facing(math.atan2(p[1], p[0]))
-        return solve_nearest(flange_pose, self.robot, q_ref, accept=ok, seeds=3) is not None
+        return self._ik(flange_pose, q_ref, accept=ok, seeds=3) is not None
 
     def natural_yaw(self, azimuth: float) -> float:
         T = self.fk(self.facing(azimuth))
@@ -131,10 +138,15 @@ class ArmTaskKinematics:
         return q
 
 
-def task_kinematics(robot: RobotParams | ArmParams) -> UrTaskKinematics | ArmTaskKinematics:
-    """The scenario kinematics of ``robot``."""
-    if isinstance(robot, ArmParams):
-        return ArmTaskKinematics(robot)
-    if isinstance(robot, RobotParams):
-        return UrTaskKinematics(robot)
-    raise ValueError(f"robot must be a RobotParams or an ArmParams, got {type(robot).__name__}")
+#: The scenario kinematics by kinematic family (``robot.family.name``).
+TASK_KINEMATICS = {"ur": UrTaskKinematics, "panda": PandaTaskKinematics}
+
+
+def task_kinematics(robot: RobotParams) -> UrTaskKinematics | PandaTaskKinematics:
+    """The scenario kinematics of ``robot`` (:data:`TASK_KINEMATICS` of its family)."""
+    if not isinstance(robot, RobotParams):
+        raise ValueError(f"robot must be a RobotParams, got {type(robot).__name__}")
+    family = robot.family.name
+    if family not in TASK_KINEMATICS:
+        raise ValueError(f"{robot.name}: no pick-and-place kinematics for the {family} family")
+    return TASK_KINEMATICS[family](robot)

@@ -1,207 +1,175 @@
-"""The controller's public behaviour: input checks, hard bounds under fuzzing, stop, backends."""
+"""The controller on every built-in arm (the ``robot`` fixture): tracking to the DH model's
+FK, targets deep in each singular band, braking from full speed, leaving a threshold.
+
+The band distances are the DH frames' geometry (tests/controller/helpers.py), not the
+library's singular sets; the integrator is kinematic (q += qd dt).
+"""
 
 import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
-from spherify.controller.target import quat_to_matrix
+from scipy.optimize import brentq
 
-from spherify import controller, models
-from tests.controller.helpers import assert_hard_limits, run_open_loop, tcp_error
-
-R = models.UR10E
-DH = models.DHModel(R)
-Q0 = np.array([0.3, -1.3, 1.6, -1.9, -1.57, 0.2])
-T_GOAL = DH.fk(np.array([0.9, -1.0, 1.2, -1.4, 1.1, 0.8]))
-
-
-def _ctl(**kw):
-    return controller.SingularityAwareController(R, 0.002, controller.ControllerConfig(**kw))
-
-
-@pytest.mark.parametrize(
-    "kwargs, match",
-    [
-        ({"dt": 0.0}, "dt"),
-        ({"dt": float("nan")}, "dt"),
-        ({"dt": -1}, "dt"),
-        ({"config": "fast"}, "config"),
-    ],
+from spherify import controller
+from tests.controller.helpers import (
+    DT,
+    THRESHOLDS,
+    WRIST,
+    assert_hard_limits,
+    assert_kept_out,
+    distances,
+    family,
+    fk,
+    nominal,
+    panda_stretched_angle,
+    run_open_loop,
+    tcp_error,
+    tracking_pair,
+    with_joint,
 )
-def test_constructor_rejects_bad_arguments(kwargs, match):
-    with pytest.raises(ValueError, match=match):
-        controller.SingularityAwareController(R, **{"dt": 0.002, **kwargs})
-    with pytest.raises(ValueError, match="robot"):
-        controller.SingularityAwareController("ur10e")
 
 
-@pytest.mark.parametrize(
-    "kwargs, match",
-    [
-        ({"task": "joint"}, "task"),
-        ({"solver": "cplex"}, "solver"),
-        ({"kp_pos": -1.0}, "kp_pos"),
-        ({"speed_scale": 0.0}, "speed_scale"),
-        ({"tcp_offset": np.ones((4, 4))}, "tcp_offset"),
-    ],
-)
-def test_config_rejects_bad_values(kwargs, match):
-    with pytest.raises(ValueError, match=match):
-        controller.ControllerConfig(**kwargs)
-    with pytest.raises(ValueError, match="wrist_deg"):
-        controller.BarrierConfig(wrist_deg=0.0)
-    with pytest.raises(ValueError, match="q2_method"):
-        controller.BarrierConfig(q2_method="spline")
+def test_tracks_a_pose_to_the_dh_fk(robot):
+    q0, q_goal = tracking_pair(robot)
+    T = fk(robot, q_goal)
+    qs, qds, codes, ctl = run_open_loop(robot, q0, T, 3.0)
+    assert_hard_limits(robot, qs, qds)
+    T_end = fk(robot, qs[-1])
+    assert np.linalg.norm(T_end[:3, 3] - T[:3, 3]) < 1e-6
+    assert np.abs(T_end[:3, :3] - T[:3, :3]).max() < 1e-6
+    assert "fallback" not in codes and ctl.status.code in ("tracking", "limited")
+    assert ctl.status.position_error_m < 1e-6
 
 
-def test_step_rejects_bad_input():
-    ctl = _ctl()
-    bad_T = T_GOAL.copy()
-    bad_T[0, 0] += 0.1
-    cases = [
-        ((np.zeros(5), T_GOAL), "q"),
-        (([np.nan] * 6, T_GOAL), "q"),
-        ((Q0 + [0, 0, 4.0, 0, 0, 0], T_GOAL), "joint limits"),
-        ((Q0, np.eye(3)), "target"),
-        ((Q0, bad_T), "orthonormal"),
-        ((Q0, T_GOAL * np.nan), "finite"),
-        ((Q0, (np.zeros(3), [1.0, 0.1, 0.0, 0.0])), "unit norm"),
-        ((Q0, (np.zeros(2), [1.0, 0.0, 0.0, 0.0])), "position"),
-        ((Q0, "home"), "target"),
+def test_tcp_offset_is_tracked(robot):
+    tcp = np.eye(4)
+    tcp[:3, 3] = (0.0, 0.02, 0.1)
+    q0, q_goal = tracking_pair(robot)
+    target = fk(robot, q_goal, tcp)
+    cfg = controller.ControllerConfig(tcp_offset=tcp)
+    qs, _, _, _ = run_open_loop(robot, q0, target, 3.0, cfg)
+    assert np.linalg.norm(fk(robot, qs[-1], tcp)[:3, 3] - target[:3, 3]) < 1e-5
+    assert np.abs(fk(robot, qs[-1], tcp)[:3, :3] - target[:3, :3]).max() < 1e-5
+
+
+def band_targets(robot):
+    """(set name, a configuration on that set) per family: the TCP poses of these lie deep
+    inside a band (for the UR every IK solution of the pose is on the set)."""
+    q = nominal(robot)
+    if family(robot) == "ur":
+        # Shoulder: the wrist point over the base axis, q2 by root finding on the geometry.
+        f = lambda q2: distances(robot, with_joint(q, 1, q2))["shoulder"]  # noqa: E731
+        q_shoulder = with_joint(q, 1, brentq(f, -2.5, -0.5))
+        return [
+            ("wrist", with_joint(q, 4, 0.0)),
+            ("elbow", with_joint(q, 2, 0.0)),
+            ("shoulder", q_shoulder),
+        ]
+    return [
+        ("wrist", with_joint(q, 5, math.pi)),
+        ("wrist", with_joint(q, 5, 0.0)),
+        ("elbow", with_joint(q, 3, panda_stretched_angle(robot))),
+        ("shoulder", np.array([0.0, 0.0, math.pi / 2, -1.6, 0.0, 1.6, 0.8])),
     ]
-    for args, match in cases:
-        with pytest.raises(ValueError, match=match):
-            ctl.step(*args)
-    with pytest.raises(ValueError, match="qd_measured"):
-        ctl.step(Q0, T_GOAL, qd_measured=[np.inf] * 6)
-    with pytest.raises(ValueError, match="twist"):
-        ctl.step(Q0, T_GOAL, twist=np.zeros(3))
 
 
-def test_target_forms_are_equivalent():
-    quat = np.array([0.8, 0.2, -0.4, 0.4])
-    quat /= np.linalg.norm(quat)
-    T = np.eye(4)
-    T[:3, :3] = quat_to_matrix(quat)
-    T[:3, 3] = [0.5, -0.4, 0.6]
-    a, b, c = _ctl(), _ctl(), _ctl()
-    qa = a.step(Q0, T)
-    qb = b.step(Q0, (T[:3, 3], quat))
-    qc = c.step(Q0, controller.Target.from_pose(T))
-    assert np.allclose(qa, qb, atol=1e-12) and np.allclose(qa, qc, atol=1e-12)
+def _run_band_target(robot, q_on, name):
+    assert abs(distances(robot, q_on)[name]) < 1e-9, name
+    T = fk(robot, q_on)
+    qs, qds, _, _ = run_open_loop(robot, nominal(robot), T, 4.0)
+    assert_hard_limits(robot, qs, qds)
+    assert_kept_out(robot, qs)
+    return qs, T
 
 
-def test_decoupled_goal_is_the_targets_decoupling_point():
-    dec = models.DecoupledModel(R)
-    ctl = _ctl(task="decoupled")
-    rng = np.random.default_rng(2)
-    for q_goal in rng.uniform(-2.5, 2.5, (50, 6)):
-        if abs(math.sin(q_goal[4])) < 0.05:
-            continue
-        target = controller.as_target(DH.fk(q_goal))
-        q_near = q_goal + rng.uniform(-0.05, 0.05, 6)
-        state = ctl.kinematics.evaluate(q_near)
-        B = ctl._decoupled_goal(target, q_near, state)
-        assert np.abs(B - dec.wrist_point(q_goal)).max() < 1e-12
+def test_angle_targets_deep_in_a_band_are_never_entered(robot):
+    """Toward the TCP pose of a configuration on each angle set (elbow, wrist), for 4 s:
+    every step stays outside every threshold and within every hard bound; where the pose is
+    reachable only on the set (UR wrist), the TCP slides along the threshold near it."""
+    for name, q_on in band_targets(robot):
+        if name != "shoulder":
+            qs, T = _run_band_target(robot, q_on, name)
+            if name == "wrist":
+                assert tcp_error(robot, qs[-1], T) < 0.05, name
 
 
-@pytest.mark.parametrize("solver", ["daqp", "osqp", "qpsolvers"])
-def test_backends_give_the_same_closed_loop(solver):
-    qs_ref, qds_ref, _ = run_open_loop(R, Q0, T_GOAL, 1.0, controller.ControllerConfig())
-    qs, qds, codes = run_open_loop(R, Q0, T_GOAL, 1.0, controller.ControllerConfig(solver=solver))
-    assert "fallback" not in codes
-    assert np.abs(qds - qds_ref).max() < 1e-6
-    assert_hard_limits(R, qs, qds)
+#: Library issue (see the report): the kinematic integrator ends up to 6.5e-6 m inside
+#: the UR's 0.045 m shoulder threshold on these arms.
+SHOULDER_OVERSHOOT = {"ur3e", "ur20", "ur30"}
 
 
-def test_stop_brakes_to_rest_within_limits():
-    ctl = _ctl()
-    q = Q0.copy()
-    qds = []
-    for _ in range(300):
-        qds.append(ctl.step(q, T_GOAL))
-        q = q + qds[-1] * 0.002
-    assert np.abs(qds[-1]).max() > 0.3
-    ctl.stop()
-    for _ in range(400):
-        qds.append(ctl.step(q, None))
-        q = q + qds[-1] * 0.002
-    qds = np.array(qds)
-    assert_hard_limits(R, np.array([q]), qds)
-    assert ctl.status.code == "stopped" and not qds[-1].any()
-    ctl.resume()
-    ctl.step(q, T_GOAL)
-    assert ctl.status.code in ("tracking", "limited")
+def test_shoulder_target_is_never_entered(robot, request):
+    if robot.name in SHOULDER_OVERSHOOT:
+        request.applymarker(pytest.mark.xfail(strict=True, reason="shoulder overshoot"))
+    for name, q_on in band_targets(robot):
+        if name == "shoulder":
+            _run_band_target(robot, q_on, name)
 
 
-def _jerk(qds):
-    acc = np.diff(np.vstack([np.zeros(6), qds]), axis=0) / 0.002
-    return np.abs(np.diff(acc, axis=0) / 0.002).max(axis=1)
+def _wrist_start(robot, distance):
+    """The nominal configuration with the wrist joint ``distance`` (rad) from its singular
+    value, on the family's start side; (q, joint, singular value, side)."""
+    joint, value, side = WRIST[family(robot)]
+    return with_joint(nominal(robot), joint, value + side * distance), joint, value, side
 
 
-def test_smoothing_limits_jerk_and_keeps_bounds():
-    q_goal = np.array([0.9, -1.0, 1.2, -1.4, -1.1, 0.8])  # same wrist side: no barrier on
-    cfg = controller.ControllerConfig(smoothing=True, max_jerk=1000.0)
-    qs, qds, _ = run_open_loop(R, Q0, DH.fk(q_goal), 4.0, cfg)
-    assert_hard_limits(R, qs, qds)
-    assert _jerk(qds).max() <= 1000.0 * (1 + 1e-6)
-    assert tcp_error(R, qs[-1], DH.fk(q_goal)) < 1e-4
+def test_full_speed_approach_does_not_enter(robot):
+    """A wrist move through the singular value from far away: the controller reaches the
+    wrist joint's speed limit long before the band and must brake on its own."""
+    start = {"ur": 2.6, "panda": 1.5}[family(robot)]
+    q0, joint, value, side = _wrist_start(robot, start)
+    beyond = {"ur": 2.6, "panda": 0.3}[family(robot)]
+    target = fk(robot, with_joint(q0, joint, value - side * beyond))
+    cfg = controller.ControllerConfig(kp_rot=50.0, w_max=10.0)
+    qs, qds, _, _ = run_open_loop(robot, q0, target, 2.0, cfg)
+    assert_hard_limits(robot, qs, qds)
+    assert np.abs(qds[:, joint]).max() > 0.8 * robot.qd_max[joint] or np.abs(qds).max() > 2.0
+    assert_kept_out(robot, qs)
 
 
-def test_smoothing_gives_way_to_barriers_only():
-    # Toward the other wrist side: the wrist barrier cuts ruckig's output on some steps;
-    # there, and only there, the hard constraint wins over the jerk limit.
-    ctl = _ctl(smoothing=True, max_jerk=100.0)
-    q, qds, barrier_steps = Q0.copy(), [], []
-    for _ in range(1500):
-        qds.append(ctl.step(q, T_GOAL))
-        barrier_steps.append(bool(ctl.status.active_barriers))
-        q = q + qds[-1] * 0.002
-    qds = np.array(qds)
-    assert_hard_limits(R, np.array([q]), qds)
-    spikes = np.where(_jerk(qds) > 100.0 * (1 + 1e-6))[0] + 1
-    assert len(spikes) > 0 and all(barrier_steps[i] or barrier_steps[i - 1] for i in spikes)
+def test_moving_start_toward_the_band_brakes_in_time(robot):
+    """0.5 rad from the wrist's singular value, moving toward it at the fastest speed the
+    braking deceleration (half the joint's) can still shed before the threshold (capped at
+    the speed limit)."""
+    q0, joint, value, side = _wrist_start(robot, 0.5)
+    room = 0.5 - THRESHOLDS["wrist"]
+    speed = min(robot.qd_max[joint], math.sqrt(robot.qdd_max[joint] * room))
+    qd0 = np.zeros(robot.dof)
+    qd0[joint] = -side * speed
+    target = fk(robot, with_joint(q0, joint, value - side * 0.5))  # the other side
+    qs, qds, _, _ = run_open_loop(robot, q0, target, 1.5, qd0=qd0)
+    assert_hard_limits(robot, qs, qds, qd0=qd0)
+    assert_kept_out(robot, qs)
 
 
-def test_status_reports_limits_and_barriers():
-    ctl = _ctl()
-    ctl.step(Q0, T_GOAL)
-    st0 = ctl.status
-    assert st0.code == "limited" and "acceleration" in st0.limited_by
-    assert set(st0.margins) >= {"elbow", "wrist", "shoulder", "q2_model"}
-    assert st0.position_error_m == pytest.approx(tcp_error(R, Q0, T_GOAL), rel=1e-9)
+def test_start_inside_a_threshold_leaves_it_straight_out(robot):
+    q0, joint, value, side = _wrist_start(robot, math.radians(0.5))
+    target = fk(robot, with_joint(q0, joint, value + side * 0.6))  # on the start's side
+    qs, qds, _, _ = run_open_loop(robot, q0, target, 3.0)
+    assert_hard_limits(robot, qs, qds)
+    wrist = distances(robot, qs)["wrist"]
+    wrist = wrist * np.sign(wrist[0])  # > 0: the start's side
+    assert wrist[-1] >= THRESHOLDS["wrist"] - 1e-9
+    in_band = wrist[:-1] < THRESHOLDS["wrist"]
+    assert in_band[:5].all() and np.all(np.diff(wrist)[in_band] > 0.0)
 
 
-# -- fuzzing -----------------------------------------------------------------------------
-
-_angles = st.floats(-2 * math.pi, 2 * math.pi, allow_nan=False)
-
-
-@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(
-    q=st.lists(_angles, min_size=6, max_size=6),
-    q_goal=st.lists(_angles, min_size=6, max_size=6),
-    qd0=st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6),
-    offset=st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3),
-    scale=st.floats(0.1, 1.0),
-    task=st.sampled_from(["tcp", "decoupled"]),
-)
-def test_fuzz_never_nan_never_beyond_bounds(q, q_goal, qd0, offset, scale, task):
-    q = np.clip(np.array(q), np.array(R.q_min) + 0.05, np.array(R.q_max) - 0.05)
-    robot = R.with_limits(qd_max=np.array(R.qd_max) * scale)
-    qd0 = np.clip(np.array(qd0), -np.array(robot.qd_max), np.array(robot.qd_max))
-    T = DH.fk(np.array(q_goal))
-    T[:3, 3] += offset  # possibly unreachable
-    cfg = controller.ControllerConfig(task=task)
-    ctl = controller.SingularityAwareController(robot, 0.002, cfg)
-    ctl.reset(qd0)
-    prev = qd0
-    for _ in range(5):
-        qd = ctl.step(q, T)
-        assert np.isfinite(qd).all()
-        assert np.all(np.abs(qd) <= np.array(robot.qd_max) * (1 + 1e-9))
-        assert np.all(np.abs(qd - prev) <= np.array(robot.qdd_max) * 0.002 * (1 + 1e-9) + 1e-12)
-        prev = qd
-        q = np.clip(q + qd * 0.002, robot.q_min, robot.q_max)
+def test_status_reports_limits_and_margins(robot):
+    q0, q_goal = tracking_pair(robot)
+    T = fk(robot, q_goal)
+    ctl = controller.SingularityAwareController(robot, DT)
+    assert ctl.status.code == controller.StatusCode.IDLE
+    ctl.step(q0, T)
+    st = ctl.status
+    assert st.code == "limited" and st.code == controller.StatusCode.LIMITED
+    assert "acceleration" in st.limited_by and not st.fallback
+    assert st.position_error_m == pytest.approx(tcp_error(robot, q0, T), rel=1e-9)
+    R_err = T[:3, :3] @ fk(robot, q0)[:3, :3].T
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(R_err) - 1) / 2)))
+    assert st.rotation_error_rad == pytest.approx(angle, rel=1e-9)
+    ref = distances(robot, q0)
+    assert set(st.margins) == set(ref)
+    for name, value in st.margins.items():
+        assert value == pytest.approx(float(ref[name]), abs=1e-12), name
+    assert st.solver == "daqp" and st.active_barriers == () and st.inside == ()

@@ -6,6 +6,8 @@ import mink
 import mujoco
 import numpy as np
 import pytest
+
+from spherify import controller, models
 from spherify.controller.mink import (
     ElbowLimit,
     Q2ModelLimit,
@@ -14,9 +16,7 @@ from spherify.controller.mink import (
     WristLimit,
 )
 from spherify.models.mjcf import robot_mjcf
-
-from spherify import controller, models
-from tests.controller.helpers import min_distances
+from tests.controller.helpers import fk, min_distances
 
 R = models.UR10E
 Q0 = np.array([0.3, -1.3, 1.6, -1.9, -1.57, 0.2])
@@ -54,8 +54,8 @@ def test_one_line_adds_wrist_avoidance(model):
     q_sing[4] = 0.0  # a wrist-singular target
     plain = min_distances(R, _run(model, q_sing, []))
     guarded = min_distances(R, _run(model, q_sing, [SingularityLimit(model, R)]))
-    assert plain["wrist_deg"] < 1.0  # mink alone drives into the wrist singularity
-    assert guarded["wrist_deg"] >= 4.0 - 1e-3
+    assert math.degrees(plain["wrist"]) < 1.0  # mink alone drives into the singularity
+    assert math.degrees(guarded["wrist"]) >= 4.0 - 1e-3
 
 
 def test_rows_equal_the_controllers_barrier_rows_times_dt(model):
@@ -65,11 +65,10 @@ def test_rows_equal_the_controllers_barrier_rows_times_dt(model):
     lim = SingularityLimit(model, R)
     con = lim.compute_qp_inequalities(cfg, 0.01)
     bs = controller.BarrierSet(R, controller.BarrierConfig(), 0.01, False)
-    G, h = np.zeros((4, 6)), np.zeros(4)
-    values, grads = bs.margins(q)
-    bs.rows_at(q.tolist(), values, grads, [0.0] * 6, lambda: np.zeros(6), G, h)
-    on = h < 1e19
-    assert np.allclose(con.G, G[on]) and np.allclose(con.h, h[on] * 0.01)
+    G, h, _, _ = bs.rows(q.tolist(), [0.0] * 6, lambda: np.zeros(6))
+    on = np.array(h) < 1e19
+    assert on.sum() >= 2  # the elbow and wrist rows
+    assert np.allclose(con.G, G[on]) and np.allclose(con.h, np.array(h)[on] * 0.01)
     assert lim.names == ("elbow", "wrist", "shoulder")
 
 
@@ -81,7 +80,7 @@ def test_single_barrier_limits(model):
     q_sing = Q0.copy()
     q_sing[2] = math.radians(1.0)  # nearly stretched elbow target
     d = min_distances(R, _run(model, q_sing, [ElbowLimit(model, R)], seconds=2.0))
-    assert d["elbow_deg"] >= 4.0 - 1e-3
+    assert math.degrees(d["elbow"]) >= 4.0 - 1e-3
 
 
 def test_bad_arguments(model):
@@ -94,13 +93,13 @@ def test_bad_arguments(model):
 def test_the_same_line_guards_the_panda():
     """On the Panda's MJCF, mink toward the TCP pose of a q6 = pi configuration: alone it
     reaches the wrist set, with SingularityLimit(model, PANDA) it stays 4 deg away (the
-    closed-form distance of models.panda_singularities)."""
+    distance from the DH geometry, tests/controller/helpers.py)."""
     arm = models.PANDA
     model = mujoco.MjModel.from_xml_string(robot_mjcf(arm))
     q0 = np.array([0.0, -0.5, 0.8, -1.8, 0.9, math.pi - 0.4, 0.3])
     q_sing = q0.copy()
     q_sing[5] = math.pi
-    target = models.ChainModel(arm).fk(q_sing)
+    target = fk(arm, q_sing)
 
     def closest(limits):
         cfg = mink.Configuration(model)
@@ -111,8 +110,7 @@ def test_the_same_line_guards_the_panda():
         for _ in range(1500):
             v = mink.solve_ik(cfg, [task], 0.002, "daqp", damping=1e-6, limits=limits)
             cfg.integrate_inplace(v, 0.002)
-            wrist = models.panda_singularities.margins(cfg.q[:7])["wrist"]
-            out = min(out, math.degrees(abs(math.asin(float(wrist)))))
+            out = min(out, math.degrees(min_distances(arm, cfg.q[None, :7])["wrist"]))
         return out
 
     base = [mink.ConfigurationLimit(model)]

@@ -4,6 +4,7 @@ failure reported as None."""
 import numpy as np
 import pytest
 from scipy.optimize import minimize
+
 from spherify.controller.qp import backend_available, make_backend
 from spherify.controller.qp.base import INF
 

@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from spherify import models
 from spherify.models import ik
 from spherify.models.q2_curve import q2_singular
 from spherify.models.se3 import rot_z, rotation_error
-
-from spherify import models
-from tests.conftest import random_configs
+from tests.conftest import UR_NAMES, random_configs
 
 POSE_TOL = 1e-9
 
@@ -46,7 +46,8 @@ def _newton_solutions(robot, T, rng, starts=300, iters=60):
     return np.array(distinct).reshape(-1, 6)
 
 
-def test_round_trip_every_solution_and_the_generating_one(robot, rng):
+def test_round_trip_every_solution_and_the_generating_one(ur_robot, rng):
+    robot = ur_robot
     Q = random_configs(rng, robot, 500)
     T = models.DHModel(robot).fk(Q)
     q, valid = ik.solve_batch(T, robot)
@@ -66,7 +67,8 @@ def test_round_trip_every_solution_and_the_generating_one(robot, rng):
         assert _wrapped_gap(sols, Q[i]).min() < 1e-7
 
 
-def test_generic_poses_mostly_have_eight_solutions(robot, rng):
+def test_generic_poses_mostly_have_eight_solutions(ur_robot, rng):
+    robot = ur_robot
     T = models.DHModel(robot).fk(random_configs(rng, robot, 500))
     counts = ik.solve_batch(T, robot)[1].sum(axis=1)
     # Wrist branches come in pairs away from the wrist singularity.
@@ -85,7 +87,8 @@ def test_eight_distinct_solutions_of_a_ur10e_pose():
     assert _wrapped_gap(sols, q0).min() < 1e-12
 
 
-def test_no_solution_missed_by_a_numerical_solver(robot, rng):
+def test_no_solution_missed_by_a_numerical_solver(ur_robot, rng):
+    robot = ur_robot
     for q0 in random_configs(rng, robot, 6):
         T = models.DHModel(robot).fk(q0)
         ours = ik.solve(T, robot)
@@ -96,7 +99,8 @@ def test_no_solution_missed_by_a_numerical_solver(robot, rng):
             assert _wrapped_gap(ours, x).min() < 1e-6
 
 
-def test_branch_labels_are_signs_of_the_margins(robot, rng):
+def test_branch_labels_are_signs_of_the_margins(ur_robot, rng):
+    robot = ur_robot
     for q0 in random_configs(rng, robot, 20):
         T = models.DHModel(robot).fk(q0)
         for sol in ik.solve_labelled(T, robot):
@@ -139,7 +143,8 @@ def _arm_reach(robot, T, q6):
 
 
 @pytest.mark.parametrize("q5", [0.0, np.pi, -np.pi, 1e-13])
-def test_wrist_singular_pose(robot, rng, q5):
+def test_wrist_singular_pose(ur_robot, rng, q5):
+    robot = ur_robot
     lo, hi = abs(robot.a2) - abs(robot.a3), abs(robot.a2) + abs(robot.a3)
     grid = np.linspace(-np.pi, np.pi, 20001)
     for q0 in random_configs(rng, robot, 20):
@@ -166,7 +171,8 @@ def test_wrist_singular_pose(robot, rng, q5):
         assert _wrapped_gap(sols, q0).min() < 1e-9
 
 
-def test_near_wrist_singular_pose_keeps_q6(robot, rng):
+def test_near_wrist_singular_pose_keeps_q6(ur_robot, rng):
+    robot = ur_robot
     for q0 in random_configs(rng, robot, 20):
         q0[4] = 1e-6
         T = models.DHModel(robot).fk(q0)
@@ -176,7 +182,8 @@ def test_near_wrist_singular_pose_keeps_q6(robot, rng):
 
 
 @pytest.mark.parametrize("eps", [1e-10, 1e-9, 1e-8, 1e-7])
-def test_near_elbow_and_wrist_singular_pose_is_solved(robot, rng, eps):
+def test_near_elbow_and_wrist_singular_pose_is_solved(ur_robot, rng, eps):
+    robot = ur_robot
     # q6 is then ill-conditioned and B must stay exactly within reach.
     for q0 in random_configs(rng, robot, 30):
         q0[2], q0[4] = eps, -0.7 * eps
@@ -186,7 +193,8 @@ def test_near_elbow_and_wrist_singular_pose_is_solved(robot, rng, eps):
 
 
 @pytest.mark.parametrize("q3", [0.0, np.pi, -np.pi])
-def test_elbow_stretched_or_folded_pose(robot, rng, q3):
+def test_elbow_stretched_or_folded_pose(ur_robot, rng, q3):
+    robot = ur_robot
     for q0 in random_configs(rng, robot, 20):
         q0[2] = q3
         T = models.DHModel(robot).fk(q0)
@@ -201,7 +209,8 @@ def test_elbow_stretched_or_folded_pose(robot, rng, q3):
         assert up[2] == (0.0 if q3 == 0.0 else np.pi)
 
 
-def test_shoulder_singular_pose(robot, rng):
+def test_shoulder_singular_pose(ur_robot, rng):
+    robot = ur_robot
     for branch in (1, -1):
         for q0 in random_configs(rng, robot, 10):
             q0[1] = q2_singular(q0[2], branch, "exact", robot)  # a2 c2 + a3 c23 = 0
@@ -302,7 +311,7 @@ _tiny = st.floats(-1e-3, 1e-3, allow_nan=False)
 
 @settings(max_examples=300, deadline=None)
 @given(
-    name=st.sampled_from(sorted(models.ROBOTS)),
+    name=st.sampled_from(UR_NAMES),
     q0=st.tuples(_joint, _joint, st.floats(-np.pi, np.pi), _joint, _joint, _joint),
 )
 def test_property_round_trip(name, q0):
@@ -319,7 +328,7 @@ def test_property_round_trip(name, q0):
 
 @settings(max_examples=300, deadline=None)
 @given(
-    name=st.sampled_from(sorted(models.ROBOTS)),
+    name=st.sampled_from(UR_NAMES),
     q0=st.tuples(_joint, _joint, st.floats(-np.pi, np.pi), _joint, _joint, _joint),
     near=st.tuples(st.booleans(), st.booleans(), st.booleans()),
     offsets=st.tuples(_tiny, _tiny, _tiny),
@@ -340,3 +349,38 @@ def test_property_round_trip_near_singular_sets(name, q0, near, offsets, q6_free
     sols = ik.solve(T, robot, q6_free=q6_free)
     assert len(sols) >= 1
     assert _pose_error(robot, sols, T) < POSE_TOL
+
+
+def test_nearest_serves_every_robot_through_its_family(robot, rng):
+    """models.ik.nearest: the UR's analytic solution, the Panda's numerical one; both give
+    back the pose, inside the joint limits, near the reference."""
+    dh = models.DHModel(robot)
+    lo, hi = np.array(robot.q_min), np.array(robot.q_max)
+    for q0 in random_configs(rng, robot, 5):
+        q0 = np.clip(q0, lo + 0.2, hi - 0.2)
+        T = dh.fk(q0)
+        q = ik.nearest(T, robot, q0 + 1e-3)
+        assert q is not None and q.shape == (robot.dof,)
+        assert _pose_error(robot, q, T) < POSE_TOL
+        assert np.all(q >= lo) and np.all(q <= hi)
+        assert np.array_equal(q, robot.family.ik_nearest(T, robot, q0 + 1e-3))
+        if robot.family.name == "ur":
+            assert np.array_equal(q, ik.analytic_nearest(T, robot, q0 + 1e-3))
+        else:
+            assert np.array_equal(q, models.numerical_ik.solve_nearest(T, robot, q0 + 1e-3))
+            assert np.linalg.norm(q - q0) < 0.01
+
+
+def test_analytic_solvers_refuse_another_family():
+    T = models.DHModel(models.PANDA).fk(np.zeros(7))
+    for call in (
+        lambda: ik.solve(T, models.PANDA),
+        lambda: ik.solve_batch(T[None], models.PANDA),
+        lambda: ik.solve_labelled(T, models.PANDA),
+        lambda: ik.solve_branch(T, models.PANDA),
+        lambda: ik.analytic_nearest(T, models.PANDA, np.zeros(7)),
+    ):
+        with pytest.raises(ValueError, match="UR family"):
+            call()
+    with pytest.raises(ValueError, match="RobotParams"):
+        ik.nearest(T, "panda", np.zeros(7))

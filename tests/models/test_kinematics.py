@@ -1,36 +1,106 @@
-"""The three models against each other and against central finite differences of FK."""
+"""DHModel for every arm (both DH conventions) and RosModel for the URs, against explicit
+products of the DH matrices, central finite differences of FK and each other."""
 
 import numpy as np
 import pytest
-from spherify.models.se3 import rot_z
 
 from spherify import models
-from tests.conftest import random_configs
+from spherify.models.robots import PANDA, RobotParams
+from spherify.models.se3 import rot_x, rot_z
+from tests.conftest import fd_twist_jacobian, random_configs
 
 
-def _fd_twist_jacobian(pose_fn, q, h=1e-6):
-    """Central differences of a pose map: columns [dp; w] with w from dR R^T."""
-    J = np.zeros((6, q.size))
-    for j in range(q.size):
-        e = np.zeros_like(q)
-        e[j] = h
-        Tp, Tm = pose_fn(q + e), pose_fn(q - e)
-        J[:3, j] = (Tp[:3, 3] - Tm[:3, 3]) / (2 * h)
-        W = (Tp[:3, :3] - Tm[:3, :3]) / (2 * h) @ pose_fn(q)[:3, :3].T
-        J[3:, j] = [W[2, 1], W[0, 2], W[1, 0]]
-    return J
+def _hom(R=None, p=(0, 0, 0)):
+    T = np.eye(4)
+    T[:3, :3] = np.eye(3) if R is None else R
+    T[:3, 3] = p
+    return T
 
 
-def test_all_models_agree_on_tcp_pose(robot, rng):
-    Q = random_configs(rng, robot, 500)
-    dh, ros, dec = models.DHModel(robot), models.RosModel(robot), models.DecoupledModel(robot)
-    T_dh = dh.fk(Q)
-    Rz = np.eye(4)
-    Rz[:3, :3] = rot_z(np.pi)
-    assert np.abs(dec.fk(Q) - T_dh).max() < 1e-12
-    assert np.abs(ros.fk(Q) - Rz @ T_dh).max() < 1e-12
-    for q, T in zip(Q[:20], T_dh[:20]):  # the single-configuration path too
-        assert np.abs(dec.fk(q) - T).max() < 1e-12
+def _explicit_fk(robot, q):
+    """The flange by explicit products of 4 x 4 matrices, row by row of the DH table:
+    Rz(q) Tz(d) Tx(a) Rx(alpha) (standard) or Rx(alpha) Tx(a) Rz(q) Tz(d) (modified)."""
+    T = np.eye(4)
+    for qi, a, d, al in zip(q, robot.a, robot.d, robot.alpha):
+        if robot.modified:
+            T = T @ _hom(rot_x(al)) @ _hom(p=(a, 0, 0)) @ _hom(rot_z(qi)) @ _hom(p=(0, 0, d))
+        else:
+            T = T @ _hom(rot_z(qi)) @ _hom(p=(0, 0, d)) @ _hom(p=(a, 0, 0)) @ _hom(rot_x(al))
+    return T @ robot.flange_matrix
+
+
+#: A standard-DH table of no built-in family: the UR5e's with a 20 mm flange adapter.
+_ADAPTER = _hom(rot_z(0.4), (0.0, 0.01, 0.02))
+NO_FAMILY = RobotParams(
+    name="ur5e_adapter", modified=False, d=models.UR5E.d, a=models.UR5E.a,
+    alpha=models.UR5E.alpha, q_min=models.UR5E.q_min, q_max=models.UR5E.q_max,
+    qd_max=models.UR5E.qd_max, tau_max=models.UR5E.tau_max, flange=_ADAPTER,
+    masses=models.UR5E.masses, coms=models.UR5E.coms,
+)  # fmt: skip
+
+
+@pytest.fixture(params=[*sorted(models.ROBOTS), NO_FAMILY.name], ids=str)
+def any_arm(request):
+    """Every built-in arm and :data:`NO_FAMILY`."""
+    return models.ROBOTS.get(request.param, NO_FAMILY)
+
+
+def test_fk_matches_explicit_products(any_arm, rng):
+    dh = models.DHModel(any_arm)
+    Q = random_configs(rng, any_arm, 50)
+    T = dh.fk(Q)
+    assert np.abs(T - np.array([_explicit_fk(any_arm, q) for q in Q])).max() < 1e-14
+    F = dh.frames(Q)
+    assert F.shape == (50, any_arm.dof + 2, 4, 4) and np.array_equal(F[:, -1], T)
+    assert np.array_equal(F[:, -1], F[:, -2] @ any_arm.flange_matrix)
+
+
+def test_jacobian_matches_finite_differences(any_arm, rng):
+    dh = models.DHModel(any_arm)
+    for q in random_configs(rng, any_arm, 20):
+        J = dh.jacobian(q)
+        assert J.shape == (6, any_arm.dof)
+        assert np.abs(J - fd_twist_jacobian(dh.fk, q)).max() < 1e-8
+
+
+def test_fk_and_jacobian_with_a_tcp_offset(robot, rng):
+    tool = _hom(rot_x(0.3) @ rot_z(-1.1), (0.01, -0.02, 0.15))
+    dh = models.DHModel(robot)
+    Q = random_configs(rng, robot, 10)
+    T, J = dh.fk_and_jacobian(Q, tool)
+    assert np.abs(T - dh.fk(Q) @ tool).max() < 1e-15
+    for q, Jq in zip(Q, J):
+        assert np.abs(Jq - fd_twist_jacobian(lambda x: dh.fk(x) @ tool, q)).max() < 1e-8
+
+
+def test_axis_frames_carry_the_joint_axes(robot, rng):
+    # Joint i turns about z of its axis frame, so rotating q_i leaves that axis fixed.
+    dh = models.DHModel(robot)
+    q = random_configs(rng, robot, 1)[0]
+    A0 = dh.axis_frames(q)
+    assert A0.shape == (robot.dof, 4, 4)
+    assert np.array_equal(A0, dh.select_axes(dh.frames(q)))
+    for i in range(robot.dof):
+        dq = np.zeros(robot.dof)
+        dq[i] = 0.3
+        A1 = dh.axis_frames(q + dq)[i]
+        assert np.allclose(A0[i, :3, 2:], A1[:3, 2:], atol=1e-14)
+
+
+def test_batch_equals_single(robot, rng):
+    dh = models.DHModel(robot)
+    Q = random_configs(rng, robot, 5)
+    J, T = dh.jacobian(Q), dh.fk(Q)
+    for q, Jq, Tq in zip(Q, J, T):
+        assert np.array_equal(dh.jacobian(q), Jq) and np.array_equal(dh.fk(q), Tq)
+
+
+def test_panda_zero_pose():
+    # Franka's zero pose: arm straight up, flange at x = 0.088 (a7), z = 0.333 + 0.316 + 0.384
+    # - 0.107 = 0.926 m, flange z pointing down.
+    T = models.DHModel(PANDA).fk(np.zeros(7))
+    assert np.allclose(T[:3, 3], [0.088, 0.0, 0.926], atol=1e-15)
+    assert np.allclose(T[:3, :3], np.diag([1.0, -1.0, -1.0]), atol=1e-15)
 
 
 def test_ur10e_zero_pose_matches_datasheet_geometry():
@@ -40,93 +110,36 @@ def test_ur10e_zero_pose_matches_datasheet_geometry():
     assert np.allclose(T[:3, 3], [r.a2 + r.a3, -(r.d4 + r.d6), r.d1 - r.d5], atol=1e-15)
 
 
-def test_jacobians_match_finite_differences(robot, rng):
-    dh, ros, dec = models.DHModel(robot), models.RosModel(robot), models.DecoupledModel(robot)
-    for q in random_configs(rng, robot, 25):
-        for model in (dh, ros):
-            assert np.abs(model.jacobian(q) - _fd_twist_jacobian(model.fk, q)).max() < 1e-8
-        assert np.abs(dec.tcp_jacobian(q) - _fd_twist_jacobian(dec.fk, q)).max() < 1e-8
-
-        def pose_b(x):
-            T = dec.fk(x).copy()
-            T[:3, 3] = dec.wrist_point(x)
-            return T
-
-        assert np.abs(dec.jacobian(q) - _fd_twist_jacobian(pose_b, q)).max() < 1e-8
+def test_ur_models_agree_on_tcp_pose(ur_robot, rng):
+    Q = random_configs(rng, ur_robot, 500)
+    dh, ros = models.DHModel(ur_robot), models.RosModel(ur_robot)
+    dec = models.DecoupledModel(ur_robot)
+    T_dh = dh.fk(Q)
+    Rz = np.eye(4)
+    Rz[:3, :3] = rot_z(np.pi)
+    assert np.abs(dec.fk(Q) - T_dh).max() < 1e-12
+    assert np.abs(ros.fk(Q) - Rz @ T_dh).max() < 1e-12
+    for q, T in zip(Q[:20], T_dh[:20]):  # the single-configuration path too
+        assert np.abs(dec.fk(q) - T).max() < 1e-12
 
 
-def test_ros_jacobian_is_rotated_dh_jacobian(robot, rng):
-    Q = random_configs(rng, robot, 200)
+def test_ros_jacobian_matches_finite_differences_and_is_rotated_dh(ur_robot, rng):
+    ros = models.RosModel(ur_robot)
+    for q in random_configs(rng, ur_robot, 25):
+        assert np.abs(ros.jacobian(q) - fd_twist_jacobian(ros.fk, q)).max() < 1e-8
+    Q = random_configs(rng, ur_robot, 200)
     B = np.kron(np.eye(2), rot_z(np.pi))
-    J = models.RosModel(robot).jacobian(Q)
-    assert np.abs(J - B @ models.DHModel(robot).jacobian(Q)).max() < 1e-12
+    assert np.abs(ros.jacobian(Q) - B @ models.DHModel(ur_robot).jacobian(Q)).max() < 1e-12
 
 
-def test_decoupled_structure(robot, rng):
-    dec = models.DecoupledModel(robot)
-    Q = random_configs(rng, robot, 300)
-    J = dec.jacobian(Q)
-    assert np.all(J[:, :3, 3:] == 0.0)  # the zero block of Eq. 10
-    # B moves with q1..q3 only and sits at constant distance r from the flange.
-    Q2 = Q.copy()
-    Q2[:, 3:] = rng.uniform(-6, 6, (len(Q), 3))
-    assert np.abs(dec.wrist_point(Q) - dec.wrist_point(Q2)).max() < 1e-15
-    dist = np.linalg.norm(dec.fk(Q)[:, :3, 3] - dec.wrist_point(Q), axis=-1)
-    assert np.abs(dist - robot.wrist_radius).max() < 1e-14
-    # B is the DH frame-4 origin; the axes of joints 4 and 5 pass through it.
-    F = models.DHModel(robot).frames(Q)
-    assert np.abs(F[:, 4, :3, 3] - dec.wrist_point(Q)).max() < 1e-14
-
-
-def test_closed_form_determinants_equal_numerical(robot, rng):
-    Q = random_configs(rng, robot, 1000)
-    dec = models.DecoupledModel(robot)
+def test_ur_determinant_closed_form(ur_robot, rng):
+    Q = random_configs(rng, ur_robot, 1000)
     q2, q3, q4, q5 = Q[:, 1], Q[:, 2], Q[:, 3], Q[:, 4]
-    r = robot
+    r = ur_robot
     shoulder = r.a2 * np.cos(q2) + r.a3 * np.cos(q2 + q3) + r.d5 * np.sin(q2 + q3 + q4)
     det_full = r.a2 * r.a3 * np.sin(q3) * np.sin(q5) * shoulder
     assert np.abs(np.linalg.det(models.DHModel(r).jacobian(Q)) - det_full).max() < 1e-12
     assert np.abs(np.linalg.det(models.RosModel(r).jacobian(Q)) - det_full).max() < 1e-12
-    assert np.abs(np.linalg.det(dec.j11(Q)) - dec.det_j11(Q)).max() < 1e-12
-    assert np.abs(np.linalg.det(dec.j22(Q)) - dec.det_j22(Q)).max() < 1e-12
-    assert np.abs(np.linalg.det(dec.jacobian(Q)) - dec.det(Q)).max() < 1e-12
-    assert np.abs(np.linalg.det(dec.tcp_jacobian(Q)) - det_full).max() < 1e-12
-
-
-def test_det_j22_is_minus_sin_q5_symbolically():
-    sympy = pytest.importorskip("sympy")
-    q4, q5 = sympy.symbols("q4 q5", real=True)
-
-    def rz(t):
-        return sympy.Matrix(
-            [[sympy.cos(t), -sympy.sin(t), 0], [sympy.sin(t), sympy.cos(t), 0], [0, 0, 1]]
-        )
-
-    def rx(t):
-        return sympy.Matrix(
-            [[1, 0, 0], [0, sympy.cos(t), -sympy.sin(t)], [0, sympy.sin(t), sympy.cos(t)]]
-        )
-
-    # Wrist axes in frame 3: z3 = e_z, z4 = Rz(q4)Rx(pi/2) e_z, z5 = ... Rz(q5)Rx(-pi/2) e_z.
-    R4 = rz(q4) * rx(sympy.pi / 2)
-    R5 = R4 * rz(q5) * rx(-sympy.pi / 2)
-    ez = sympy.Matrix([0, 0, 1])
-    J22 = sympy.Matrix.hstack(ez, R4 * ez, R5 * ez)
-    assert sympy.simplify(J22.det() + sympy.sin(q5)) == 0
-
-
-def test_paper_eq13_coefficients_ur10e():
-    # Paper: |J11| = 0.21 c2 s3 - 0.19 s2 + 0.19 c3^2 s2 + 0.19 c2 c3 s3. Expanding our closed
-    # form gives a2^2 (-a3) c2 s3 + a2 a3^2 (c2 c3 s3 - s2 s3^2); with the 3-digit lengths of
-    # the paper's Eqs. A3-A5 (0.613, 0.571) and truncation to 2 digits that is 0.21 / 0.19.
-    r = models.UR10E
-    dec = models.DecoupledModel(r)
-    q = np.array([0.3, -0.7, 1.1, 0.2, 0.4, 0.5])
-    c2, s2, c3, s3 = np.cos(q[1]), np.sin(q[1]), np.cos(q[2]), np.sin(q[2])
-    k1, k2 = -(r.a2**2) * r.a3, -r.a2 * r.a3**2
-    expanded = k1 * c2 * s3 - k2 * s2 + k2 * c3**2 * s2 + k2 * c2 * c3 * s3
-    assert dec.det_j11(q) == pytest.approx(expanded, abs=1e-15)
-    assert int(0.613**2 * 0.571 * 100) == 21 and int(0.613 * 0.571**2 * 100) == 19
 
 
 @pytest.mark.parametrize(
@@ -146,6 +159,11 @@ def test_bad_configuration_raises(bad):
             model(models.UR10E).fk(bad)
 
 
-def test_bad_robot_raises():
+def test_bad_robot_and_panda_configuration_raise():
     with pytest.raises(ValueError, match="robot"):
         models.DHModel("ur10e")
+    dh = models.DHModel(PANDA)
+    with pytest.raises(ValueError, match=r"shape \(7,\)"):
+        dh.fk(np.zeros(6))
+    with pytest.raises(ValueError, match="finite"):
+        dh.jacobian(np.full(7, np.nan))

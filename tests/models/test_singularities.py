@@ -1,17 +1,21 @@
-"""Singularity margins against the Jacobian determinant, finite differences and the paper."""
+"""Singularity margins of every arm against the Jacobian determinant, finite differences,
+the paper and the Panda's closed forms; the UR-only helpers refuse another family."""
 
 import math
 
 import numpy as np
 import pytest
-from spherify.models import singularities as S
-from spherify.models.q2_curve import PAPER_COEFFS, q2_singular, q2_singular_derivative
 
 from spherify import models
+from spherify.models import panda_singularities as ps
+from spherify.models import singularities as S
+from spherify.models.q2_curve import PAPER_COEFFS, q2_singular, q2_singular_derivative
+from spherify.models.robots import PANDA
 from tests.conftest import random_configs
 
 
-def test_margin_product_is_the_jacobian_determinant(robot, rng):
+def test_margin_product_is_the_jacobian_determinant(ur_robot, rng):
+    robot = ur_robot
     Q = random_configs(rng, robot, 1000)
     m = S.margins(Q, robot)
     det = np.linalg.det(models.DHModel(robot).jacobian(Q))
@@ -20,7 +24,8 @@ def test_margin_product_is_the_jacobian_determinant(robot, rng):
     assert np.abs(-robot.a2 * robot.a3 * m["elbow"] * m["shoulder_decoupled"] - det11).max() < 1e-12
 
 
-def test_shoulder_decoupled_is_radial_distance_of_b(robot, rng):
+def test_shoulder_decoupled_is_radial_distance_of_b(ur_robot, rng):
+    robot = ur_robot
     # a2 c2 + a3 c23 is the coordinate of B along the arm plane's radial direction.
     Q = random_configs(rng, robot, 300)
     B = models.DecoupledModel(robot).wrist_point(Q)
@@ -29,7 +34,8 @@ def test_shoulder_decoupled_is_radial_distance_of_b(robot, rng):
 
 
 @pytest.mark.parametrize("method", ["exact", "refit"])
-def test_gradients_match_finite_differences(robot, rng, method):
+def test_gradients_match_finite_differences(ur_robot, rng, method):
+    robot = ur_robot
     Q = random_configs(rng, robot, 300)
     v, g = S.margins_with_gradients(Q, robot, method)
     far = np.abs(np.abs(v[:, 4]) - math.pi / 2) > 1e-3  # away from the wrap of q2_model
@@ -45,7 +51,8 @@ def test_gradients_match_finite_differences(robot, rng, method):
         assert np.abs(fd[far, 4] - g[far, 4, j]).max() < 1e-6
 
 
-def test_scalar_path_equals_batch(robot, rng):
+def test_scalar_path_equals_batch(ur_robot, rng):
+    robot = ur_robot
     Q = random_configs(rng, robot, 100)
     v, g = S.margins_with_gradients(Q, robot)
     for q, vi, gi in zip(Q, v, g):
@@ -55,7 +62,8 @@ def test_scalar_path_equals_batch(robot, rng):
     assert set(S.margin_gradients(Q, robot)) == set(S.MARGIN_NAMES)
 
 
-def test_exact_q2_curve_is_on_the_decoupled_shoulder_set(robot):
+def test_exact_q2_curve_is_on_the_decoupled_shoulder_set(ur_robot):
+    robot = ur_robot
     q3 = np.linspace(-math.pi, math.pi, 4001)
     for branch in (1, -1):
         q2 = q2_singular(q3, branch, "exact", robot)
@@ -84,7 +92,8 @@ def test_paper_polynomial_is_verbatim_and_good_near_zero_only():
     assert abs(q2_singular(3.0, 1, "paper") - q2_singular(3.0, 1, "exact")) > 1.0
 
 
-def test_refit_is_regenerated_by_the_script_and_accurate(robot):
+def test_refit_is_regenerated_by_the_script_and_accurate(ur_robot):
+    robot = ur_robot
     import importlib.util
     import pathlib
 
@@ -144,3 +153,43 @@ def test_classify():
     batch = S.classify(np.stack([q, q_model, q_struct]), r)
     assert batch["singular"].tolist() == [False, False, True]
     assert S.in_band(np.stack([q, q_struct]), r).tolist() == [False, True]
+
+
+def test_margins_serve_every_robot(robot, rng):
+    """One entry point: a UR's closed forms, another family's through robot.family."""
+    Q = random_configs(rng, robot, 50)
+    m, g = S.margins(Q, robot), S.margin_gradients(Q, robot)
+    assert set(m) == set(g) == set(S.MARGIN_NAMES if robot is not PANDA else ps.MARGIN_NAMES)
+    assert set(m) >= {"elbow", "wrist", "shoulder"}
+    for name in m:
+        assert m[name].shape == (50,) and g[name].shape == (50, robot.dof)
+    family = robot.family.margins(Q, robot)
+    assert all(np.array_equal(m[name], family[name]) for name in m)
+    if robot is PANDA:  # the Panda's closed forms (checked against sympy and J11 elsewhere)
+        for name in m:
+            assert np.array_equal(m[name], ps.margins(Q, PANDA)[name])
+            assert np.array_equal(g[name], ps.margin_gradients(Q, PANDA)[name])
+    h = 1e-6
+    for j in range(robot.dof):
+        e = np.zeros(robot.dof)
+        e[j] = h
+        mp, mm = S.margins(Q + e, robot), S.margins(Q - e, robot)
+        for name in ("elbow", "wrist", "shoulder"):
+            fd = (mp[name] - mm[name]) / (2 * h)
+            assert np.abs(fd - g[name][:, j]).max() < 1e-8
+
+
+def test_ur_only_helpers_refuse_another_family():
+    q = np.zeros(7)
+    for call in (
+        lambda: S.classify(q, PANDA),
+        lambda: S.in_band(q, PANDA),
+        lambda: S.q2_margin(q, PANDA),
+        lambda: S.margins_with_gradients(q, PANDA),
+    ):
+        with pytest.raises(ValueError, match="UR family only"):
+            call()
+    with pytest.raises(ValueError, match="only 'exact'"):
+        S.margins(q, PANDA, method="refit")
+    with pytest.raises(ValueError, match="RobotParams"):
+        S.margins(np.zeros(6), "ur10e")

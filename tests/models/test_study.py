@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
-from spherify.models import study
-from spherify.models.q2_curve import PAPER_COEFFS
 
 from spherify import models
+from spherify.models import study
+from spherify.models.q2_curve import PAPER_COEFFS
 from tests.conftest import random_configs
 
 N = 10_000
@@ -38,7 +38,8 @@ def _wrap(x):
 # -- Eq. 13, Eq. 16, Eq. 11 ---------------------------------------------------------------
 
 
-def test_eq13_fit_is_the_closed_form_for_every_robot(robot, rng):
+def test_eq13_fit_is_the_closed_form_for_every_robot(ur_robot, rng):
+    robot = ur_robot
     fit = study.fit_det_j11(robot, rng)
     a2, a3 = robot.a2, robot.a3
     expected = [-(a2**2) * a3, a2 * a3**2, -a2 * a3**2, -a2 * a3**2]
@@ -78,7 +79,8 @@ def test_eq13_fit_matches_sympy_derivation(rng):
     assert np.abs(np.array([float(terms[b]) for b in basis]) - fit).max() < 1e-9
 
 
-def test_eq16_has_no_cos_q5_sin_q6_term(robot, rng):
+def test_eq16_has_no_cos_q5_sin_q6_term(ur_robot, rng):
+    robot = ur_robot
     fit = study.fit_det_j22(robot, rng)
     c5s6, s5 = fit["fit"]
     assert abs(c5s6) < 1e-15  # the paper's Eq. 16 prints 4.55e-17: symbolic noise
@@ -246,7 +248,8 @@ def _hill_climb(robot, sign, rng, starts=2000, iters=300):
     return float(radius(best[None])[0]), best
 
 
-def test_reach_limits_against_search(robot, rng):
+def test_reach_limits_against_search(ur_robot, rng):
+    robot = ur_robot
     inner, outer = study.reach_limits(robot)
     r_out, x_out = _hill_climb(robot, +1.0, rng)
     r_in, _ = _hill_climb(robot, -1.0, rng)

@@ -1,15 +1,16 @@
-"""A short pick-and-place cell with our controller on the plant (the acceptance
-properties), the task generator's hard cases, and the ``--json`` schema."""
+"""Pick-and-place on the MuJoCo plant, for a UR and for the 7-DoF Panda: a short cell with
+our controller (the acceptance properties: every box placed, no band entry, no limit
+violation), the task generator's hard cases, and the ``--json`` schema."""
 
 import json
 import math
 
 import numpy as np
 import pytest
-from spherify.sim.cli import main
-from spherify.sim.scenarios.pick_place import generate_tasks, run_pick_place
 
 from spherify import models
+from spherify.sim.cli import main
+from spherify.sim.scenarios.pick_place import generate_tasks, run_pick_place
 
 
 def test_generator_makes_the_hard_transfers():
@@ -30,14 +31,25 @@ def test_generator_makes_the_hard_transfers():
     assert generate_tasks(3)[1][0].box == generate_tasks(3)[1][0].box  # seeded
 
 
-@pytest.mark.parametrize("controller", ["spherify-tcp", "spherify-decoupled"])
-def test_short_cell_succeeds_without_band_entries(controller):
-    result = run_pick_place(1, controller, models.UR10E, n_objects=2)
+@pytest.mark.parametrize(
+    "name, seed, controller, kinds",
+    [
+        ("ur10e", 1, "spherify-tcp", None),
+        ("ur10e", 1, "spherify-decoupled", None),
+        ("panda", 0, "spherify-tcp", ["scan", "opposite"]),  # seed 0: the scan, the opposite
+    ],
+)
+def test_short_cell_succeeds_without_band_entries(name, seed, controller, kinds):
+    result = run_pick_place(seed, controller, models.ROBOTS[name], n_objects=2)
     row = result.as_dict()
+    if kinds is not None:
+        assert [o["kind"] for o in result.objects] == kinds
     assert row["success"], row["objects"]
     assert row["band_entries"] == 0 and row["limit_violations"] == 0, row
     assert row["min_margins"]["wrist_deg"] > 2.0 and row["min_margins"]["shoulder_m"] > 0.02
     assert math.isfinite(row["cycle_time_s"]) and row["cycle_time_s"] > 5.0
+    for o in result.objects:
+        assert o["error_m"] < 0.01 and o["yaw_error_deg"] < 5.0
 
 
 def test_pick_place_json_schema(capsys, tmp_path):
@@ -85,3 +97,32 @@ def test_fast_wrist_ur3e_stays_out_of_the_shoulder_band():
     # (without it this cell entered the shoulder band for 153 control steps).
     row = run_pick_place(0, "spherify-tcp", models.UR3E, n_objects=2).as_dict()
     assert row["band_entries"] == 0 and row["limit_violations"] == 0, row
+
+
+def test_cells_stay_where_the_panda_turns():
+    """Boxes and targets within the azimuths q1 can face; the scan pose is the TCP of a
+    configuration 6-10 deg from the wrist set q6 = pi."""
+    limit = models.PANDA.q_max[0]
+    for seed in range(3):
+        _, tasks = generate_tasks(seed, models.PANDA, 3)
+        assert sorted(t.kind for t in tasks) == ["opposite", "reach", "scan"]
+        for t in tasks:
+            for xy in (t.box.xy, t.target.xy):
+                assert abs(math.atan2(xy[1], xy[0])) < limit
+        (scan,) = [t for t in tasks if t.kind == "scan"]
+        assert scan.scan_pose is not None and abs(scan.scan_pose[2, 2]) < 0.6  # tool tilted
+
+
+def test_pick_place_cli_for_the_panda(capsys, tmp_path):
+    code = main(
+        ["pick-place", "--robot", "panda", "--runs", "1", "--objects", "1", "--json",
+         "--out", str(tmp_path)]
+    )  # fmt: skip
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["robot"] == "panda"
+    (run,) = out["runs"]
+    assert run["success"] and run["band_entries"] == 0 and run["limit_violations"] == 0
+    assert (tmp_path / "pick_place.json").exists()
+    assert main(["pick-place", "--robot", "panda", "--controller", "spherify-decoupled"]) == 2
+    assert "not available for panda" in capsys.readouterr().err

@@ -9,11 +9,13 @@ import textwrap
 
 import numpy as np
 import pytest
+
+from spherify import models, sim
 from spherify.models import mjcf
 from spherify.models.se3 import rot_z, rotation_error
 from spherify.sim import render, scene
-
-from spherify import models, sim
+from spherify.sim.plant import HOME as PLANT_HOME
+from spherify.sim.plant import PANDA_READY, home_configuration
 from tests.conftest import random_configs
 
 HOME = np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0])
@@ -54,13 +56,25 @@ def test_tcp_offset_can_be_moved(rng):
         assert np.abs(plant.tcp_pose - expected).max() < 1e-9
 
 
-@pytest.mark.parametrize("name", sorted(models.ROBOTS))
-def test_every_ur_model_has_a_plant_matching_dh(name, rng):
-    robot = models.ROBOTS[name]
-    plant = sim.Plant.from_robot(robot, scene.Cell(tool=None))
-    for q in random_configs(rng, robot, 20):
+def test_every_robot_has_a_plant_matching_dh(robot, rng):
+    """Flange and TCP poses and the TCP Jacobian of the plant of every built-in arm (UR
+    e-Series, Panda) against its DH model (central differences for the Jacobian)."""
+    plant = sim.Plant.from_robot(robot)
+    dh, n, length = models.DHModel(robot), robot.dof, plant.cell.tool.length
+    assert plant.dof == n and np.array_equal(plant.q, home_configuration(robot))
+    assert np.allclose(plant.tcp_offset[:3, 3], (0, 0, length), atol=1e-15)
+    for q in random_configs(rng, robot, 10):
         plant.reset(q)
-        assert np.abs(plant.tcp_pose - models.DHModel(robot).fk(q)).max() < 1e-9
+        assert np.abs(plant.flange_pose - dh.fk(q)).max() < 1e-9
+        assert np.abs(plant.tcp_pose - _tcp_in_base(robot, q, length)).max() < 1e-9
+        J, h, J_fd = plant.jacobian_tcp(), 1e-6, np.zeros((6, n))
+        assert J.shape == (6, n)
+        for j, e in enumerate(np.eye(n) * h):
+            Tp, Tm = _tcp_in_base(robot, q + e, length), _tcp_in_base(robot, q - e, length)
+            J_fd[:3, j] = (Tp[:3, 3] - Tm[:3, 3]) / (2 * h)
+            J_fd[3:, j] = rotation_error(Tp[:3, :3], Tm[:3, :3]) / (2 * h)
+        assert np.abs(J - J_fd).max() < 1e-7
+        assert plant.sigma_min() == pytest.approx(np.linalg.svd(J_fd)[1][-1], abs=1e-7)
 
 
 def test_tcp_jacobian_determinant_and_sigma_min(plant, rng):
@@ -378,3 +392,172 @@ def test_missing_gl_libraries_give_a_clear_error_not_a_crash():
 
 def test_committed_scene_asset_is_the_generated_one():
     assert mjcf.asset_path("scene_pick_place").read_text() == scene.cell_mjcf()
+
+
+# ------------------------------------------------------------- the 7-DoF Panda
+
+PANDA = models.PANDA
+PANDA_DH = models.DHModel(PANDA)
+
+
+@pytest.fixture(scope="module")
+def panda_plant():
+    return sim.Plant(PANDA)
+
+
+def _panda_tcp(q, length):
+    T = np.eye(4)
+    T[2, 3] = length
+    return PANDA_DH.fk(q) @ T
+
+
+def test_panda_starts_at_the_ready_pose_on_the_pedestal(panda_plant):
+    plant = panda_plant
+    assert plant.dof == 7 and plant.robot is PANDA
+    assert np.array_equal(plant.q, PANDA_READY) and np.array_equal(plant.home, PANDA_READY)
+    assert np.array_equal(plant.qd, np.zeros(7))
+    assert plant.base_pose[2, 3] == pytest.approx(plant.cell.base_height())
+    assert plant.cell.table_half_for(PANDA) == pytest.approx(0.85 * PANDA.reach + 0.05)
+    # the gripper hangs from the last link, the cup lip on the flange's z axis
+    tool = plant.model.body(scene.TOOL_BODY)
+    assert plant.model.body(tool.parentid[0]).name == "link7"
+    assert np.allclose(plant.tcp_offset[:3, 3], (0, 0, plant.cell.tool.length), atol=1e-15)
+
+
+def test_home_configuration_per_robot():
+    assert np.array_equal(home_configuration(models.UR10E), PLANT_HOME)
+    assert np.array_equal(home_configuration(models.UR3E), PLANT_HOME)
+    assert np.array_equal(home_configuration(PANDA), PANDA_READY)
+    limits = {"q_min": (-1.0, 0.5), "q_max": (1.0, 2.5), "qd_max": 1.0, "tau_max": 10.0}
+    other = models.RobotParams("other", False, (0.2, 0.0), (0.0, 0.3), (1.0, 0.0), **limits)
+    assert np.array_equal(home_configuration(other), (0.0, 1.5))  # middle of the range
+
+
+def test_a_panda_velocity_step_on_each_joint_settles_within_0_1_s(panda_plant):
+    plant = panda_plant
+    # Stated tolerance: within 1e-3 rad/s of a 1 rad/s step 0.1 s after it (one joint), and
+    # 0.15 s after it on all seven joints together; torques within the limits throughout.
+    tau_max = np.array(PANDA.tau_max) * (1 + 1e-9)
+    for joint in [*range(7), "all"]:
+        cmd = np.zeros(7)
+        cmd[slice(None) if joint == "all" else joint] = 1.0
+        if joint == "all":
+            cmd[1::2] = -1.0
+        plant.reset(PANDA_READY)
+        errors = []
+        for _ in range(round(0.25 / plant.dt)):
+            info = plant.step(cmd)
+            assert not info.velocity_saturated and np.all(np.abs(plant.tau) <= tau_max)
+            errors.append(np.abs(plant.qd - cmd).max())
+        settle = 0.15 if joint == "all" else 0.1
+        assert max(errors[round(settle / plant.dt) - 1 :]) < 1e-3, joint
+
+
+def _gravity_torque(q, h=1e-6):
+    """dV/dq (N m) of the links' potential energy V = sum m_k g z_k, by central differences
+    of the DH model's centres of mass."""
+
+    def energy(q):
+        F = PANDA_DH.frames(q)
+        z = [F[k + 1, 2, :3] @ PANDA.coms[k] + F[k + 1, 2, 3] for k in range(7)]
+        return 9.81 * float(np.dot(PANDA.masses, z))
+
+    return np.array([(energy(q + e) - energy(q - e)) / (2 * h) for e in np.eye(7) * h])
+
+
+def test_zero_command_holds_the_panda_against_gravity():
+    plant = sim.Plant(PANDA, scene.Cell(tool=None))
+    stretched = np.array([0.3, 1.2, -0.4, -0.3, 0.5, 1.5, 0.0])  # forward, over the table
+    for q0 in (np.array(PANDA_READY), stretched):
+        plant.reset(q0)
+        for _ in range(round(0.5 / plant.dt)):
+            plant.step(np.zeros(7))
+        assert np.abs(plant.q - q0).max() < 1e-4
+        assert np.abs(plant.qd).max() < 1e-4
+        # the servo holds it
+        assert np.abs(plant.tau - _gravity_torque(plant.q)).max() < 1e-6
+
+
+def _panda_tool_down(x, y, z, yaw):
+    T = np.eye(4)
+    T[:3, :3] = rot_z(yaw) @ np.diag([1.0, -1.0, -1.0])
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def _panda_ik(plant, T_goal, seed):
+    """Damped least squares on the DH model's TCP pose (an independent kinematic path), with a
+    null-space pull towards ``seed`` until close, inside the joint limits."""
+    length = plant.cell.tool.length
+    lo, hi = np.array(PANDA.q_min) + 1e-3, np.array(PANDA.q_max) - 1e-3
+    q, rest = np.array(seed, dtype=float), np.array(seed, dtype=float)
+    for _ in range(500):
+        T = _panda_tcp(q, length)
+        err = np.concatenate([T_goal[:3, 3] - T[:3, 3], rotation_error(T_goal[:3, :3], T[:3, :3])])
+        if np.linalg.norm(err) < 1e-10:
+            return q
+        J = PANDA_DH.jacobian(q)
+        J[:3] += np.cross(J[3:].T, T[:3, 3] - PANDA_DH.fk(q)[:3, 3]).T
+        J_pinv = J.T @ np.linalg.inv(J @ J.T + 1e-6 * np.eye(6))
+        dq = J_pinv @ err
+        if np.linalg.norm(err) > 1e-4:
+            dq += (np.eye(7) - J_pinv @ J) @ (0.1 * (rest - q))
+        q = np.clip(q + dq * min(1.0, 0.2 / np.abs(dq).max()), lo, hi)
+    raise AssertionError("IK did not converge")
+
+
+def test_panda_grasp_carry_release_puts_the_box_where_the_tcp_left_it():
+    plant = sim.Plant(PANDA)
+    box = next(b for b in plant.cell.boxes if b.name == "box_medium")
+    T = plant.object_pose(box.name)
+    yaw = math.atan2(T[1, 0], T[0, 0])
+    top = T[2, 3] + box.size[2] / 2
+    seed = np.array(PANDA_READY)  # turned towards the box; the tool's yaw is q1 - q7 here
+    seed[0] = math.atan2(T[1, 3], T[0, 3])
+    seed[6] = seed[0] - yaw
+    q_above = _panda_ik(plant, _panda_tool_down(T[0, 3], T[1, 3], top + 0.15, yaw), seed)
+    q_touch = _panda_ik(plant, _panda_tool_down(T[0, 3], T[1, 3], top + 0.001, yaw), q_above)
+    plant.reset(q_above)
+    _move(plant, q_touch, 1.0)
+    assert plant.cup_distance(box.name) < plant.cell.tool.seal_distance
+    assert plant.grasp() == box.name and plant.holding == box.name
+    start = plant.object_pose(box.name)
+    _move(plant, q_above, 0.8)
+    lifted = plant.object_pose(box.name)
+    assert lifted[2, 3] - start[2, 3] == pytest.approx(0.15 - 0.001, abs=2e-3)  # carried
+    # to the far side (the base turns by 2.6 rad, within its +-2.9 rad), down on target_a
+    target = plant.target_pose("target_a")
+    place = _panda_tool_down(target[0, 3], target[1, 3], target[2, 3] + box.size[2] + 0.001, yaw)
+    over = place.copy()
+    over[2, 3] += 0.15
+    seed = np.array(PANDA_READY)
+    seed[0] = math.atan2(target[1, 3], target[0, 3])
+    seed[6] = seed[0] - yaw
+    q_over = _panda_ik(plant, over, seed)
+    _move(plant, q_over, 2.5)
+    _place_and_release(plant, box, _panda_ik(plant, place, q_over), q_over, target)
+
+
+@pytest.mark.parametrize(
+    "bad", [[0.0] * 6, [0.0] * 8, np.zeros((7, 1)), [0, 0, np.nan, 0, 0, 0, 0]]
+)
+def test_bad_panda_commands_and_poses_raise_value_error_naming_the_argument(panda_plant, bad):
+    plant = panda_plant
+    with pytest.raises(ValueError, match="qd_cmd"):
+        plant.step(bad)
+    with pytest.raises(ValueError, match="q0"):
+        plant.reset(bad)
+    with pytest.raises(ValueError, match="qd0"):
+        plant.reset(PANDA_READY, bad)
+
+
+def test_bad_panda_reset_and_construction_raise_value_error(panda_plant):
+    plant = panda_plant
+    with pytest.raises(ValueError, match="q0"):
+        plant.reset(PLANT_HOME)  # a UR pose: six entries
+    with pytest.raises(ValueError, match="q0"):
+        plant.reset([0, 0, 0, 0, 0, 0, 0])  # joint 4 must stay below -0.0698 rad
+    with pytest.raises(ValueError, match="robot"):
+        sim.Plant.from_robot("panda")
+    with pytest.raises(ValueError, match="robot"):
+        home_configuration(None)

@@ -13,6 +13,7 @@ import json
 import math
 
 import pytest
+
 from spherify.sim.cli import main
 
 MODELS = ("ur3e", "ur5e", "ur16e", "ur20", "ur30")
@@ -70,3 +71,21 @@ def test_pick_place(robot, seed, kind, capsys, tmp_path):
     assert math.isfinite(run["cycle_time_s"])
     summary = out["summary"]["spherify-tcp"]
     assert summary["objects_placed"] == summary["objects"] == 1
+
+
+def test_robot_option_takes_every_built_in_robot(robot):
+    """``--robot`` takes any name of ``models.ROBOTS``; the subcommands that need the UR
+    family's decoupled model refuse an arm without it in one line (``robot.family.tasks``)."""
+    from spherify.sim.cli import build_parser
+
+    for command in ("demo", "pick-place", "paths", "bench", "study"):
+        args = build_parser().parse_args([command, "--robot", robot.name])
+        assert args.robot == robot.name
+
+
+@pytest.mark.parametrize("command", ["study", "bench-models"])
+def test_decoupled_model_commands_are_one_line_errors_without_it(command, capsys, tmp_path):
+    argv = [command, "--robot", "panda"] + (["--out", str(tmp_path)] if command == "study" else [])
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not available for panda" in err and "decoupled" in err

@@ -4,6 +4,7 @@ import argparse
 import json
 
 import pytest
+
 from spherify.sim.cli import CliError
 from spherify.sim.commands import study as study_cmd
 from spherify.sim.study_figures import FIGURES

@@ -15,7 +15,8 @@ import struct
 from math import cos, sin
 
 import numpy as np
-from spherify.models.robots import RobotParams
+
+from .robots import RobotParams
 
 __all__ = ["UrKinematics", "KinematicState"]
 
@@ -62,6 +63,10 @@ class UrKinematics:
         n = (math.sin(q[0]), -math.cos(q[0]), 0.0)
         R, J = np.array(R).reshape(3, 3), np.array(J).reshape(6, 6)
         return KinematicState(np.array(p), R, J, np.array(B), J_dec, n)
+
+    def pose_jacobian(self, q: list) -> tuple:
+        """``(p, R, J)`` of :meth:`floats` at ``q`` (6 floats, rad), TCP Jacobian."""
+        return self.floats(q, False)[:3]
 
     def floats(self, q: list, decoupled: bool) -> tuple:
         """``(p, R, J, B, z4)`` at ``q`` (6 floats, rad), each a flat tuple of floats.

@@ -1,9 +1,10 @@
-"""Numerical inverse kinematics of a redundant :class:`ArmParams` arm, nearest a reference.
+"""Numerical inverse kinematics of a :class:`RobotParams` arm, nearest a reference.
 
-The 7-DoF arm has a one-parameter family of solutions per pose, so there is no finite
-list as for the UR (:mod:`models.ik`): :func:`solve_nearest` returns the solution the
-damped Gauss-Newton iteration reaches from the reference configuration, its self-motion
-pulled toward that reference (null-space term), inside the joint limits.
+A redundant arm (the 7-DoF Panda) has a one-parameter family of solutions per pose, so
+there is no finite list as for the UR (:mod:`models.ik`): :func:`solve_nearest` returns the
+solution the damped Gauss-Newton iteration reaches from the reference configuration, its
+self-motion pulled toward that reference (null-space term), inside the joint limits. It is
+the Panda family's ``ik_nearest`` (reached through :func:`models.ik.nearest`).
 """
 
 from __future__ import annotations
@@ -12,8 +13,8 @@ import math
 
 import numpy as np
 
-from .arm import ArmParams
 from .chain_kinematics import ChainKinematics
+from .robots import RobotParams
 from .se3 import rotation_error
 from .validation import as_config, as_pose
 
@@ -43,7 +44,7 @@ def _pose_error(goal: tuple, p: tuple, R: tuple) -> np.ndarray:
 
 def solve_nearest(
     pose,
-    arm: ArmParams,
+    arm: RobotParams,
     q_ref,
     *,
     tcp=None,
@@ -64,14 +65,14 @@ def solve_nearest(
     limits, so a pose whose solutions all lie on a limit converges slowly and may give
     ``None``.
     """
-    if not isinstance(arm, ArmParams):
-        raise ValueError(f"arm must be an ArmParams, got {type(arm).__name__}")
+    if not isinstance(arm, RobotParams):
+        raise ValueError(f"arm must be a RobotParams, got {type(arm).__name__}")
     T_goal = as_pose(pose, name="pose")
     q_ref = as_config(q_ref, arm.dof, name="q_ref")
     if q_ref.ndim != 1:
         raise ValueError(f"q_ref must have shape ({arm.dof},), got {q_ref.shape}")
     tcp = np.eye(4) if tcp is None else as_pose(tcp, name="tcp")
-    chain = ChainKinematics(arm, tcp)
+    chain = ChainKinematics(arm, tcp) if arm.modified else arm.family.float_kinematics(arm, tcp)
     goal = (T_goal[:3, 3].tolist(), T_goal[:3, :3].ravel().tolist())
     lo, hi = np.array(arm.q_min), np.array(arm.q_max)
     rng = np.random.default_rng(rng_seed)
@@ -90,7 +91,7 @@ def _iterate(chain, goal, q, q_ref, lo, hi, tol, max_iter, damping):
     eye6 = np.eye(6)
     best, best_at = math.inf, 0
     for k in range(max_iter + 1):
-        p, R, J = chain.floats(q.tolist())
+        p, R, J = chain.pose_jacobian(q.tolist())
         e = _pose_error(goal, p, R)
         err = float(np.abs(e).max())
         if err < tol:
@@ -99,7 +100,7 @@ def _iterate(chain, goal, q, q_ref, lo, hi, tol, max_iter, damping):
             best, best_at = err, k
         elif k - best_at > _STALL_ITERATIONS or k == max_iter:
             return None
-        J = np.array(J)
+        J = np.array(J).reshape(6, -1)
         JJt = J @ J.T
         step = J.T @ np.linalg.solve(JJt + damping * eye6, e)
         if err > 1e-6:  # the pull's second-order error would stall the polish

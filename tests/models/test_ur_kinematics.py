@@ -1,14 +1,15 @@
 """The hot-path closed-form kinematics against models (DH chain and decoupled model)."""
 
 import numpy as np
-from spherify.controller.ur_kinematics import UrKinematics
-from spherify.models.se3 import rot_x, rot_z
 
 from spherify import models
+from spherify.models.se3 import rot_x, rot_z
+from spherify.models.ur_kinematics import UrKinematics
 from tests.conftest import random_configs
 
 
-def test_matches_models_for_every_robot(robot, rng):
+def test_matches_models_for_every_robot(ur_robot, rng):
+    robot = ur_robot
     tool = np.eye(4)
     tool[:3, :3] = rot_x(0.3) @ rot_z(-0.7)
     tool[:3, 3] = [0.01, -0.02, 0.17]

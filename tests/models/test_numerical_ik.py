@@ -1,14 +1,16 @@
-"""Numerical IK of the Panda: poses of random configurations, solved back and checked by FK."""
+"""Numerical IK (models.numerical_ik) of the Panda and a UR: poses of random configurations,
+solved back and checked by FK."""
 
 import math
 
 import numpy as np
 import pytest
-from spherify.models import PANDA, panda_singularities
-from spherify.models.arm_ik import solve_nearest
-from spherify.models.chain import ChainModel
 
-CHAIN = ChainModel(PANDA)
+from spherify.models import PANDA, UR10E, panda_singularities
+from spherify.models.dh import DHModel
+from spherify.models.numerical_ik import solve_nearest
+
+CHAIN = DHModel(PANDA)
 READY = np.array([0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4])
 
 
@@ -58,7 +60,7 @@ def test_accept_rejects_solutions_and_unreachable_poses_give_none():
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"arm": "panda"}, "arm must be an ArmParams"),
+        ({"arm": "panda"}, "arm must be a RobotParams"),
         ({"pose": np.eye(3)}, "pose"),
         ({"q_ref": np.zeros(6)}, "q_ref"),
     ],
@@ -67,3 +69,11 @@ def test_bad_arguments_raise(kwargs, match):
     args = {"pose": CHAIN.fk(READY), "arm": PANDA, "q_ref": READY, **kwargs}
     with pytest.raises(ValueError, match=match):
         solve_nearest(args["pose"], args["arm"], args["q_ref"])
+
+
+def test_standard_dh_arms_are_solved_too():
+    """A UR through its family's float kinematics (numerical, not the analytic IK)."""
+    dh = DHModel(UR10E)
+    q_goal = np.array([0.3, -1.2, 1.5, -0.8, 1.1, 0.4])
+    q = solve_nearest(dh.fk(q_goal), UR10E, q_goal + 0.05)
+    assert q is not None and np.abs(dh.fk(q) - dh.fk(q_goal)).max() < 1e-9
