@@ -38,7 +38,7 @@ class BarrierConfig:
       Jacobian is singular there.
 
     The defaults (4 deg, 4 deg, 0.045 m, 3 deg) sit at twice the evaluation bands of
-    DESIGN.md (2 deg, 2 deg, 0.02 m), which leaves room for the plant's tracking lag.
+    docs/evaluation.md (2 deg, 2 deg, 0.02 m), which leaves room for the plant's tracking lag.
     The approach toward a barrier is limited to ``min(gain * d, sqrt(2 a_b d))`` (rad/s) with
     ``d`` the joint-space distance to the threshold and ``a_b = brake_fraction *
     min(qdd_max)``: a braking curve, so that the acceleration bounds can always honour it.

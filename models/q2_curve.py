@@ -5,7 +5,7 @@ Three evaluations of the same curve, selected by ``method``:
 * ``"exact"``: closed form. With ``psi(q3) = atan2(-a3 sin q3, -a2 - a3 cos q3)``, which is
   smooth on the whole circle because ``|a3| < |a2|``, the set is ``q2 = +pi/2 - psi``
   (branch +1, ``q2 > 0``) and ``q2 = -pi/2 - psi`` (branch -1, ``q2 < 0``), i.e. the
-  DESIGN.md form ``tan q2 = (a2 + a3 cos q3) / (a3 sin q3)``.
+  closed form (docs/mathematics.md) ``tan q2 = (a2 + a3 cos q3) / (a3 sin q3)``.
 * ``"paper"``: the 33rd-order polynomials of the paper's Tables 5 (q2 < 0) and 6
   (q2 > 0), coefficients verbatim (four significant figures), UR10e only.
 * ``"refit"``: our own degree-33 least-squares fits for every built-in robot, made by

@@ -5,7 +5,7 @@ a UR's from this module, another family's from ``robot.family`` (the Panda's:
 :mod:`models.panda_singularities`, keys ``elbow``, ``wrist``, ``shoulder``). The rest of
 the module is the UR family's and raises ``ValueError`` for another arm.
 
-With UR's DH angles the flange Jacobian has (DESIGN.md; paper Eqs. 11, 13, 17)::
+With UR's DH angles the flange Jacobian has (docs/mathematics.md; paper Eqs. 11, 13, 17)::
 
     det J = a2 a3 sin q3 sin q5 (a2 c2 + a3 c23 + d5 s234)
 
@@ -48,7 +48,7 @@ __all__ = [
 #: Order of the rows of :func:`margins_with_gradients`.
 MARGIN_NAMES = ("elbow", "wrist", "shoulder", "shoulder_decoupled", "q2_model")
 
-#: Evaluation bands of DESIGN.md ("never singular"): |margin| below these is inside.
+#: Evaluation bands of docs/evaluation.md ("never singular"): |margin| below these is inside.
 BANDS = {
     "elbow": math.sin(math.radians(2.0)),
     "wrist": math.sin(math.radians(2.0)),

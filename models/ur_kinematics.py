@@ -153,7 +153,7 @@ class UrKinematics:
 
         The flange target gives ``p5 = p_E - d6 z6``; q1 follows from ``p5 . n = d4`` (the
         branch nearest the current q1), then ``z4 = sign(sin q5) n x z6 / |n x z6|`` and
-        ``B = p5 - d5 z4`` (the flange is ``B + d5 z4 + d6 z5``, DESIGN.md).
+        ``B = p5 - d5 z4`` (the flange is ``B + d5 z4 + d6 z5``, docs/mathematics.md).
         """
         d4, d5, d6 = self._dh[3:]
         if self._tool is None:  # flange = TCP: z6 is the last column of R

@@ -1,4 +1,4 @@
-"""Per-run metrics of the evaluation protocol (DESIGN.md, "Evaluation protocol").
+"""Per-run metrics of the evaluation protocol (docs/evaluation.md).
 
 Measured on the plant's true state each control step, for the singular sets of the robot's
 kinematic family (``robot.family.singular_sets(robot)``, :mod:`models.singular_sets`) that

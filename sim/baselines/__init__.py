@@ -1,4 +1,4 @@
-"""Baseline velocity controllers, run in the same harness as ours (DESIGN.md protocol).
+"""Baseline velocity controllers, run in the same harness as ours (docs/evaluation.md, "Baselines").
 
 Each has ``name``, ``reset(qd0=None)`` and ``step(q, target_pose, twist=None) -> qd``.
 """

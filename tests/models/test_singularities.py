@@ -69,7 +69,7 @@ def test_exact_q2_curve_is_on_the_decoupled_shoulder_set(ur_robot):
         q2 = q2_singular(q3, branch, "exact", robot)
         assert np.all(np.sign(q2) == branch)
         assert np.abs(robot.a2 * np.cos(q2) + robot.a3 * np.cos(q2 + q3)).max() < 1e-15
-        # tan q2 = (a2 + a3 c3) / (a3 s3), the DESIGN.md closed form, cross-multiplied
+        # tan q2 = (a2 + a3 c3) / (a3 s3), the closed form of docs/mathematics.md, cross-multiplied
         lhs = np.sin(q2) * robot.a3 * np.sin(q3)
         assert np.abs(lhs - np.cos(q2) * (robot.a2 + robot.a3 * np.cos(q3))).max() < 1e-15
         h = 1e-6
