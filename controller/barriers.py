@@ -132,19 +132,48 @@ class BarrierSet:
         can bind (``joint``: the only nonzero column of an angle set's row, else None).
         """
         on, inside = [], []
-        sides, gain, v_max, bf = self.sides, self.gain, self._v_max, self._brake_fraction
+        sides, gain, v_max, bf, n, dt = (
+            self.sides,
+            self.gain,
+            self._v_max,
+            self._brake_fraction,
+            self.n,
+            self.dt,
+        )
         for k, s, m_min, joints, joint, a_fixed in self._spec:
             name = s.name
+            if joint is not None:  # an angle: gradient +-1 on one joint, |g| = 1
+                m, g_joint = s.angle(q)
+                if m >= m_min or -m >= m_min:
+                    side = sides[name] = 1.0 if m > 0.0 else -1.0
+                else:
+                    inside.append(name)
+                    side = sides.get(name)
+                    if side is None:
+                        ahead = m + _LOOKAHEAD * (g_joint * float(task_velocity()[joint]))
+                        side = sides[name] = 1.0 if (ahead if ahead != 0.0 else m) >= 0 else -1.0
+                d = side * m - m_min
+                if d >= 0.0:
+                    rate, brake = gain * d, math.sqrt(2.0 * (bf * a_fixed) * d)
+                    allowed = brake if brake < rate else rate
+                    if allowed >= v_max[joint]:
+                        continue  # no command within the speed limits can reach the bound
+                else:
+                    rate = -gain * d
+                    allowed = -(_ESCAPE if _ESCAPE < rate else rate)
+                row = [0.0] * n
+                row[joint] = -side * g_joint
+                # Relaxed to what the acceleration bound allows from the previous command.
+                braked = -side * (g_joint * qd_prev[joint]) - (_RELAX * a_fixed) * dt
+                on.append((k, row, braked if braked > allowed else allowed, joint))
+                continue
             m, g = s.distance_and_gradient(q)
-            if joint is None:
-                gn = 0.0
-                for j in joints:
-                    gn += g[j] * g[j]
-                gn = math.sqrt(gn)
-                if gn < 1e-9:
-                    continue  # the distance is at an extremum: nothing to guard this step
-            else:
-                gn = 1.0
+            gn = 0.0
+            for j in joints:
+                gn += g[j] * g[j]
+            gn = math.sqrt(gn)
+            if gn < 1e-9:
+                continue  # the distance is at an extremum: nothing to guard this step
             if m >= m_min or -m >= m_min:
                 side = sides[name] = 1.0 if m > 0.0 else -1.0
             else:
@@ -155,53 +184,48 @@ class BarrierSet:
                     ahead = m + _LOOKAHEAD * sum(g[j] * qd_task[j] for j in joints)
                     side = sides[name] = 1.0 if (ahead if ahead != 0.0 else m) >= 0 else -1.0
             a_g = a_fixed if a_fixed is not None else self._deceleration(g, joints, gn)
-            a_b = bf * a_g
             d = (side * m - m_min) / gn
             if d >= 0.0:
-                if joint is None:
-                    reach = 0.0
-                    for j in joints:
-                        reach += abs(g[j]) * v_max[j]
+                reach = 0.0
+                for j in joints:
+                    reach += abs(g[j]) * v_max[j]
+                a_b, rate = bf * a_g, gain * d
+                if s.has_curvature:
+                    allowed = self._curved(s, q, qd_prev, g, side, gn, d, a_b, rate, reach)
+                    if allowed is None:
+                        continue  # no command within the speed limits can reach the bound
                 else:
-                    reach = v_max[joint]
-                rate = gain * d
-                allowed = self._allowed(s, q, qd_prev, g, side, gn, d, a_b, rate, reach)
-                if allowed is None:
-                    continue  # no command within the speed limits can reach the bound
+                    brake = math.sqrt(2.0 * a_b * d)
+                    allowed = gn * (brake if brake < rate else rate)
+                    if allowed >= reach:
+                        continue
             else:
                 rate = -gain * d
                 allowed = -gn * (_ESCAPE if _ESCAPE < rate else rate)
-            # Relaxed to what the acceleration bound allows from the previous command.
-            row = [0.0] * self.n
+            row = [0.0] * n
             u = 0.0
             for j in joints:
                 row[j] = -side * g[j]
                 u += g[j] * qd_prev[j]
-            braked = -side * u - gn * (_RELAX * a_g) * self.dt
-            on.append((k, row, braked if braked > allowed else allowed, joint))
+            braked = -side * u - gn * (_RELAX * a_g) * dt
+            on.append((k, row, braked if braked > allowed else allowed, None))
         self.on = on
         return Constraint(self.G, self.h, tuple(inside), not self._write(on))
 
     @staticmethod
-    def _allowed(s, q, qd_prev, g, side, gn, d, a_b, rate, reach):
-        """The allowed approach speed (|g| rad/s) at the joint-space distance ``d`` (rad)
-        outside the threshold, or None when no command within the speed limits can reach
-        it (``reach``). The curvature is asked for only where the row can bind."""
+    def _curved(s, q, qd_prev, g, side, gn, d, a_b, rate, reach):
+        """The allowed approach speed (|g| rad/s) of a set with curvature at the joint-space
+        distance ``d`` (rad) outside the threshold, or None when no command within the speed
+        limits can reach it (``reach``): the part of ``v^T Hess(m) v`` toward the threshold
+        comes off the braking deceleration, down to a tenth of it. The curvature is asked
+        for only where the row can bind."""
         floor = 0.1 * a_b * gn
-        if s.joint is None:
-            # Even at the least deceleration the curvature leaves, can the row bind?
-            if gn * min(rate, math.sqrt(2.0 * floor * d / gn)) >= reach:
-                return None
-            curvature = s.curvature(q, qd_prev, g)
-        else:
-            curvature = None
-        if curvature is None:
-            brake = math.sqrt(2.0 * a_b * d)
-        else:
-            toward = -side * curvature
-            a = a_b * gn - (toward if toward > 0.0 else 0.0)
-            a = floor if floor > a else a
-            brake = math.sqrt(2.0 * a * d / gn)  # sqrt(2 a b) in m units, over |grad|
+        if gn * min(rate, math.sqrt(2.0 * floor * d / gn)) >= reach:
+            return None
+        toward = -side * s.curvature(q, qd_prev, g)
+        a = a_b * gn - (toward if toward > 0.0 else 0.0)
+        a = floor if floor > a else a
+        brake = math.sqrt(2.0 * a * d / gn)  # sqrt(2 a b) in m units, over |grad|
         allowed = gn * (brake if brake < rate else rate)
         return None if allowed >= reach else allowed
 

@@ -38,6 +38,9 @@ __all__ = ["SingularityAwareController"]
 _Q_TOL = 1e-6  # rad: measured q may sit this far outside the limits before it is an error
 _BOX_TOL = 1e-7  # rad/s: solver tolerance accepted on the box before clipping
 _ROW_TOL = 1e-7  # rad/s (the rows are scaled as joint-space speeds times |grad|)
+# The codes as module constants: an Enum member lookup costs more than a global's.
+_TRACKING, _FALLBACK = StatusCode.TRACKING, StatusCode.FALLBACK
+_STOPPED, _STOPPING = StatusCode.STOPPED, StatusCode.STOPPING
 
 
 def _number(value, name: str, *, minimum: float = 0.0, strict: bool = False) -> float:
@@ -217,7 +220,7 @@ class SingularityAwareController:
 
         if goal is None:
             qd = [min(max(0.0, a), b) for a, b in zip(lo, hi)]
-            code = StatusCode.STOPPED if not any(qd) else StatusCode.STOPPING
+            code = _STOPPED if not any(qd) else _STOPPING
             self._finish(q, qd, lo, hi, code, None, False, ())
             return np.array(qd)
 
@@ -227,11 +230,11 @@ class SingularityAwareController:
         x = self.qp.solve(H, f, G, h, lo, hi, same_G)
         qd = None if x is None else self._accept(x, lo, hi)
         if qd is None:
-            code = StatusCode.FALLBACK
+            code = _FALLBACK
             qd = [min(max(0.0, a), b) for a, b in zip(lo, hi)]
             x = np.array(qd)
         else:
-            code = StatusCode.TRACKING
+            code = _TRACKING
         if self._smoother is not None:
             x = self._smoother.step_within(
                 x, np.array(lo), np.array(hi), G, np.array(h), self._qd_prev, _ROW_TOL

@@ -42,21 +42,17 @@ class TcpTask:
         self._RT = self._rotations[9:].reshape(3, 3).T
         self._pack_18 = struct.Struct("18d").pack_into
 
-    def _errors(self, p, R, tp, tR):
-        """Rotation vector of ``R_target R^T`` (rad) and the position error (m)."""
-        self._pack_18(self._rotations, 0, *tR, *R)
-        e = rotation_vector(self._R_target.dot(self._RT).tolist())
-        return e, (tp[0] - p[0], tp[1] - p[1], tp[2] - p[2])
-
     def evaluate(self, q: list, goal: tuple):
         """``(-v_des, J, errors)`` at ``q`` (n floats, rad) for the parsed ``goal``
         (position, row-major rotation, twist or None): ``-v_des`` 6 floats, ``J`` 6 n floats
         row-major, ``errors`` (TCP position error (m, 3 floats), rotation error (rad))."""
         p, R, J = self.kinematics.pose_jacobian(q)
         tp, tR, tw = goal
-        (ex, ey, ez), d = self._errors(p, R, tp, tR)
-        errors = (d, math.sqrt(ex * ex + ey * ey + ez * ez))
-        return self._twist(d, (ex, ey, ez), tw), J, errors
+        self._pack_18(self._rotations, 0, *tR, *R)
+        e = rotation_vector(self._R_target.dot(self._RT).tolist())  # of R_target R^T
+        d = (tp[0] - p[0], tp[1] - p[1], tp[2] - p[2])
+        errors = (d, math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]))
+        return self._twist(d, e, tw), J, errors
 
     def _twist(self, d, e, tw) -> tuple:
         """``-v_des`` (6 floats) from the position error ``d`` (m), rotation error ``e``
@@ -87,7 +83,9 @@ class DecoupledTask(TcpTask):
     def evaluate(self, q: list, goal: tuple):
         p, R, J, B, z4 = self.kinematics.floats(q, True)
         tp, tR, tw = goal
-        e, d = self._errors(p, R, tp, tR)
+        self._pack_18(self._rotations, 0, *tR, *R)
+        e = rotation_vector(self._R_target.dot(self._RT).tolist())  # of R_target R^T
+        d = (tp[0] - p[0], tp[1] - p[1], tp[2] - p[2])
         errors = (d, math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]))
         bx, by, bz = self.kinematics.decoupling_point(tp, tR, q[0], q[4], z4)
         if tw is not None:

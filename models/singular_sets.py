@@ -53,6 +53,8 @@ class SingularSet:
     band: float | None
     joints: tuple[int, ...]
     joint: int | None = None
+    #: Whether :meth:`curvature` models ``v^T Hess(m) v`` (else it returns None).
+    has_curvature: bool = False
 
     def __init__(self, robot: RobotParams):
         self.n = robot.dof
@@ -89,12 +91,18 @@ class JointAngleSet(SingularSet):
         self.name, self.joint, self.offset = name, joint, float(offset)
         self.joints = (joint,)
 
-    def distance_and_gradient(self, q) -> tuple[float, list[float]]:
+    def angle(self, q) -> tuple[float, float]:
+        """The distance (rad) and its derivative by the joint's angle (+-1) at ``q``."""
         x = q[self.joint] - self.offset
         s = math.sin(x)
+        m = math.asin(s if -1.0 < s < 1.0 else (1.0 if s >= 1.0 else -1.0))
+        return m, (1.0 if math.cos(x) >= 0.0 else -1.0)
+
+    def distance_and_gradient(self, q) -> tuple[float, list[float]]:
+        m, slope = self.angle(q)
         g = [0.0] * self.n
-        g[self.joint] = 1.0 if math.cos(x) >= 0.0 else -1.0
-        return math.asin(s if -1.0 < s < 1.0 else (1.0 if s >= 1.0 else -1.0)), g
+        g[self.joint] = slope
+        return m, g
 
     def distances(self, Q: np.ndarray) -> np.ndarray:
         Q = np.asarray(Q, dtype=float)
@@ -105,6 +113,7 @@ class UrShoulderSet(SingularSet):
     """``S = a2 c2 + a3 c23 + d5 s234 = 0`` (m): the UR's structural shoulder set."""
 
     name, unit, band, joints = "shoulder", "m", EVALUATION_BAND_M, (1, 2, 3)
+    has_curvature = True
 
     def __init__(self, robot: RobotParams):
         super().__init__(robot)
@@ -170,6 +179,7 @@ class PandaShoulderSet(SingularSet):
     """``sqrt(Sigma(q2, q3, q4)) = 0`` (m, >= 0): the Panda's shoulder factor."""
 
     name, unit, band, joints = "shoulder", "m", EVALUATION_BAND_M, (1, 2, 3)
+    has_curvature = True
     _CURVATURE_STEP = 1e-3  # s: finite-difference step of the curvature along qd
 
     def __init__(self, robot: RobotParams):
