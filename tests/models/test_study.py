@@ -121,7 +121,8 @@ def test_other_robots_have_no_paper_polynomial():
 def test_q2_exact_case_against_independent_monte_carlo(result):
     t = result.tables["q2_sing"]
     assert t["dec"]["match_pct"] == 100.0
-    # On the exact curve a2 c2 + a3 c23 = 0, so det J = a2 a3 d5 s3 s5 s234 (docs/mathematics.md) with
+    # On the exact curve a2 c2 + a3 c23 = 0, so det J = a2 a3 d5 s3 s5 s234
+    # (docs/mathematics.md) with
     # q3 ~ U(-pi, pi) and q4, q5 ~ U(-2 pi, 2 pi) independent of q2 + q3.
     rng = np.random.default_rng(99)
     M = 2_000_000
@@ -177,7 +178,8 @@ def test_q2_refit_reproduces_the_papers_dec_statistics(result):
 
 
 def _exact_q2(q3, branch):
-    # docs/mathematics.md: tan q2 = (a2 + a3 cos q3) / (a3 sin q3); branch +1 in (0, pi), -1 in (-pi, 0).
+    # docs/mathematics.md: tan q2 = (a2 + a3 cos q3) / (a3 sin q3);
+    # branch +1 in (0, pi), -1 in (-pi, 0).
     a2, a3 = UR10E.a2, UR10E.a3
     q2 = np.arctan2(a2 + a3 * np.cos(q3), a3 * np.sin(q3))
     return np.where(q2 * branch > 0, q2, q2 + branch * math.pi)
