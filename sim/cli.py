@@ -21,6 +21,7 @@ COMMANDS = {
     "bench-models": "spherify.sim.commands.bench_models",
     "paths": "spherify.sim.commands.paths",
     "pick-place": "spherify.sim.commands.pick_place",
+    "ur": "spherify.sim.commands.ur",
 }
 
 

@@ -17,6 +17,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
         ("latency_benchmark.py", ["--steps", "200"], "mink solve_ik (daqp)"),
         ("pick_place_scripted.py", ["--no-render"], ""),
         ("panda_redundancy.py", ["--seconds", "3"], "wrist 4.0 deg (barriers at 4.0)"),
+        ("ur_rtde_loop.py", ["--fake"], "final state: done"),
     ],
 )
 def test_example_runs(script, argv, expect, capsys, monkeypatch):
