@@ -25,6 +25,7 @@ angles rad, time s.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import mujoco
@@ -34,9 +35,20 @@ from spherify.models.mjcf import SERVO_BANDWIDTH, joint_names
 from spherify.models.robots import PANDA, UR10E, RobotParams
 from spherify.models.validation import as_pose
 
+from . import plant_drives as drives
+from .plant_kinds import PlantKind, as_plant_kind
 from .scene import CUP_GEOM, TOOL_BODY, Cell, cell_mjcf, pick_place_cell, weld_name
 
-__all__ = ["Plant", "StepInfo", "HOME", "PANDA_READY", "READY_POSTURES", "home_configuration"]
+__all__ = [
+    "Plant",
+    "PlantKind",
+    "StepInfo",
+    "HOME",
+    "PANDA_READY",
+    "READY_POSTURES",
+    "home_configuration",
+    "plant_spec",
+]
 
 #: The UR pose after construction (rad): upper arm up, forearm level, tool pointing down.
 HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
@@ -86,6 +98,24 @@ def home_configuration(robot: RobotParams) -> np.ndarray:
         if np.all((lo <= q) & (q <= hi)):
             return q
     return (lo + hi) / 2.0
+
+
+def plant_spec(plant) -> str:
+    """The kind of ``plant`` as a string for tables and JSON rows: its kind's spec
+    (:attr:`PlantKind.spec`), or ``mjcf-<servo>`` (+ the lag, delay and noise parts) for a
+    plant of a user's MJCF (:meth:`Plant.from_mjcf`)."""
+    return plant.description
+
+
+def _substeps(dt: float, timestep: float) -> int:
+    if not (math.isfinite(timestep) and timestep > 0.0):
+        raise ValueError(f"timestep must be positive (s), got {timestep}")
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt must be positive (s), got {dt}")
+    n_sub = round(dt / timestep)
+    if n_sub < 1 or abs(n_sub * timestep - dt) > 1e-9 * dt:
+        raise ValueError(f"dt ({dt} s) must be a whole multiple of timestep ({timestep} s)")
+    return n_sub
 
 
 def _vector(value, n: int, name: str) -> np.ndarray:
@@ -140,76 +170,143 @@ class Plant:
         *,
         dt: float = 0.002,
         timestep: float = 0.0005,
+        kind: PlantKind | str | None = None,
     ):
         if not isinstance(robot, RobotParams):
             raise ValueError(f"robot must be a RobotParams, got {type(robot).__name__}")
         dt, timestep = float(dt), float(timestep)
-        if not (math.isfinite(timestep) and timestep > 0.0):
-            raise ValueError(f"timestep must be positive (s), got {timestep}")
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be positive (s), got {dt}")
-        n_sub = round(dt / timestep)
-        if n_sub < 1 or abs(n_sub * timestep - dt) > 1e-9 * dt:
-            raise ValueError(f"dt ({dt} s) must be a whole multiple of timestep ({timestep} s)")
+        n_sub = _substeps(dt, timestep)
+        self.kind = as_plant_kind(kind)
+        self.servo = self.kind.servo
         self.robot, self.dof = robot, robot.dof
         self.cell = pick_place_cell(robot) if scene is None else scene
         if not isinstance(self.cell, Cell):
             raise ValueError(f"scene must be a sim.scene.Cell, got {type(scene).__name__}")
         self.dt, self.timestep, self.n_substeps = dt, timestep, n_sub
         bandwidth = min(SERVO_BANDWIDTH, _MAX_BANDWIDTH_STEP / timestep)
-        xml = cell_mjcf(robot, self.cell, timestep=timestep, servo_bandwidth=bandwidth)
+        position = (self.kind.kp, self.kind.kv) if self.servo == "position" else None
+        xml = cell_mjcf(
+            robot, self.cell, timestep=timestep, servo_bandwidth=bandwidth, position_servo=position
+        )
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self._index()
-        self._last: StepInfo | None = None
-        self.n_velocity_saturated = 0  # control periods whose command was scaled down
+        self._setup_kind()
+        #: The plant's kind as a string (:func:`plant_spec`).
+        self.description = self.kind.spec
         self.home = home_configuration(robot)
         self.reset(self.home)
 
     @classmethod
     def ur10e(cls, scene: Cell | None = None, **kwargs) -> Plant:
-        """The UR10e plant (keyword arguments of :class:`Plant`)."""
+        """The UR10e plant (keyword arguments of :class:`Plant`, e.g. ``kind``)."""
         return cls(UR10E, scene, **kwargs)
 
     @classmethod
     def panda(cls, scene: Cell | None = None, **kwargs) -> Plant:
-        """The Franka Panda plant (keyword arguments of :class:`Plant`)."""
+        """The Franka Panda plant (keyword arguments of :class:`Plant`, e.g. ``kind``)."""
         return cls(PANDA, scene, **kwargs)
 
     @classmethod
-    def from_robot(cls, robot: RobotParams, scene: Cell | None = None, **kwargs) -> Plant:
-        """The plant of ``robot`` in ``scene`` (keyword arguments of :class:`Plant`)."""
-        return cls(robot, scene, **kwargs)
+    def from_robot(
+        cls,
+        robot: RobotParams,
+        scene: Cell | None = None,
+        kind: PlantKind | str | None = None,
+        **kwargs,
+    ) -> Plant:
+        """The plant of ``robot`` in ``scene`` (keyword arguments of :class:`Plant`);
+        ``kind``: a :class:`~sim.plant_kinds.PlantKind`, a spec string
+        (:func:`~sim.plant_kinds.parse_plant`) or None (the velocity servo)."""
+        return cls(robot, scene, kind=kind, **kwargs)
+
+    @classmethod
+    def from_mjcf(
+        cls,
+        source,
+        robot: RobotParams | None = None,
+        *,
+        joint_names=None,
+        site: str | None = None,
+        kind: PlantKind | str | None = None,
+        dt: float = 0.002,
+        timestep: float | None = None,
+        motor_bandwidth: float | None = None,
+    ) -> Plant:
+        """A plant of a user's own MJCF (a file path or the XML text) with its own
+        actuators; see :func:`sim.mjcf_import.plant_from_mjcf`."""
+        from .mjcf_import import plant_from_mjcf
+
+        return plant_from_mjcf(
+            cls,
+            source,
+            robot,
+            joint_names=joint_names,
+            site=site,
+            kind=kind,
+            dt=dt,
+            timestep=timestep,
+            motor_bandwidth=motor_bandwidth,
+        )
 
     def _index(self) -> None:
-        m, d = self.model, self.data
+        m = self.model
         obj = mujoco.mjtObj
         n, names = self.dof, joint_names(self.robot)
         jids = [mujoco.mj_name2id(m, obj.mjOBJ_JOINT, j) for j in names]
-        refs = [mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{j}_ref") for j in names]
-        vels = [mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{j}_vel") for j in names]
-        # The arm comes first in every generated model: its state is a slice of MjData's.
-        if not (
-            list(m.jnt_qposadr[jids]) == list(m.jnt_dofadr[jids]) == list(range(n))
-            and refs == list(range(0, 2 * n, 2))
-            and vels == list(range(1, 2 * n, 2))
-            and list(m.actuator_actadr[refs]) == list(range(n))
-        ):
-            raise RuntimeError("unexpected layout of the arm in the MuJoCo model")
-        self._qpos, self._qvel, self._act = d.qpos[:n], d.qvel[:n], d.act[:n]
-        self._ctrl_ref, self._ctrl_vel = d.ctrl[0 : 2 * n : 2], d.ctrl[1 : 2 * n : 2]
-        self._qfrc = d.qfrc_actuator[:n]
+        if self.servo == "position":
+            acts = [mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{j}_pos") for j in names]
+            if not (list(m.jnt_qposadr[jids]) == list(range(n)) and acts == list(range(n))):
+                raise RuntimeError("unexpected layout of the arm in the MuJoCo model")
+            self._index_arm(jids)
+            self._drive = drives.PositionDrive(self, acts)
+        else:
+            refs = [mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{j}_ref") for j in names]
+            vels = [mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{j}_vel") for j in names]
+            # The arm comes first in every generated model: its state is a slice of MjData's.
+            if not (
+                list(m.jnt_qposadr[jids]) == list(m.jnt_dofadr[jids]) == list(range(n))
+                and refs == list(range(0, 2 * n, 2))
+                and vels == list(range(1, 2 * n, 2))
+                and list(m.actuator_actadr[refs]) == list(range(n))
+            ):
+                raise RuntimeError("unexpected layout of the arm in the MuJoCo model")
+            self._index_arm(jids)
+            self._drive = drives.VelocityServoDrive(self, refs)
+        base = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
+        self._index_sites("tcp", "flange", _pose(_matrix_of(m.body_quat[base]), m.body_pos[base]))
+        self._index_cell()
+
+    def _index_arm(self, jids) -> None:
+        """The arm's joints ``jids`` (consecutive in ``qpos`` and ``qvel``): views of their
+        state and actuator force, and the robot's limits."""
+        m, d, n = self.model, self.data, self.dof
+        qadr, vadr = int(m.jnt_qposadr[jids[0]]), int(m.jnt_dofadr[jids[0]])
+        if list(m.jnt_qposadr[jids]) != list(range(qadr, qadr + n)) or list(
+            m.jnt_dofadr[jids]
+        ) != list(range(vadr, vadr + n)):
+            raise ValueError("the arm's joints must be consecutive hinges, in chain order")
+        self._jids = list(jids)
+        self._qpos, self._qvel = d.qpos[qadr : qadr + n], d.qvel[vadr : vadr + n]
+        self._qfrc = d.qfrc_actuator[vadr : vadr + n]
+        self._dofs = slice(vadr, vadr + n)
         tau_max, qd_max = np.array(self.robot.tau_max), np.array(self.robot.qd_max)
+        self._tau_max = tau_max
         self._tau_saturated = tau_max * (1.0 - 1e-9)
-        self._max_error = 2.0 * tau_max / m.actuator_gainprm[refs, 0]
         self._inv_qd_max = 1.0 / qd_max
         self._q_lo, self._q_hi = np.array(self.robot.q_min), np.array(self.robot.q_max)
+
+    def _index_sites(self, tcp: str, flange: str, base_pose: np.ndarray) -> None:
+        m = self.model
         site = mujoco.mjtObj.mjOBJ_SITE
-        self._tcp = mujoco.mj_name2id(m, site, "tcp")
-        self._flange = mujoco.mj_name2id(m, site, "flange")
-        base = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
-        self._base = _pose(_matrix_of(m.body_quat[base]), m.body_pos[base])
+        self._tcp = mujoco.mj_name2id(m, site, tcp)
+        self._flange = mujoco.mj_name2id(m, site, flange)
+        self._base = np.array(base_pose, dtype=float)
         self._base_inv = np.linalg.inv(self._base)
+
+    def _index_cell(self) -> None:
+        m = self.model
+        site = mujoco.mjtObj.mjOBJ_SITE
         self._boxes = {}
         for box in self.cell.boxes:
             body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, box.name)
@@ -225,6 +322,16 @@ class Plant:
                     m, mujoco.mjtObj.mjOBJ_EQUALITY, weld_name(name)
                 )
         self._holding: str | None = None
+        self._last: StepInfo | None = None
+        self.n_velocity_saturated = 0  # control periods whose command was scaled down
+
+    def _setup_kind(self) -> None:
+        """The command path (delay, lag) and the measurement (delay, noise) of the kind."""
+        kind = self.kind
+        self._ideal_path = kind.lag_s == 0.0 and kind.command_delay == 0
+        self._lag_gain = 1.0 - math.exp(-self.timestep / kind.lag_s) if kind.lag_s else None
+        self._per_substep = self._lag_gain is not None or self._drive.per_substep
+        self._measured_ideal = kind.measurement_ideal
 
     # ----------------------------------------------------------------------------- state
 
@@ -239,14 +346,23 @@ class Plant:
         mujoco.mj_resetData(self.model, self.data)
         self._qpos[:] = q0
         self._qvel[:] = qd0
-        self._act[:] = q0
         qd_applied, scale = self._scale(qd0)
-        self._ctrl_ref[:] = qd_applied
-        self._ctrl_vel[:] = qd_applied
+        self._drive.reset(q0, qd_applied)
         self._holding = None
         mujoco.mj_forward(self.model, self.data)
         self._last = StepInfo(0.0, qd0, qd_applied, scale, scale < 1.0, np.zeros(self.dof, bool))
         self.n_velocity_saturated = 0
+        kind = self.kind
+        self._commands = deque([qd0.copy() for _ in range(kind.command_delay)])
+        self._u = qd_applied.copy()  # the lag's state: the applied velocity command
+        self._history = deque(maxlen=kind.measurement_delay + 1)
+        self._history.append((q0.copy(), qd0.copy()))
+        self._rng = np.random.default_rng(kind.seed)
+        self._draw_noise()
+
+    def _draw_noise(self) -> None:
+        sigma = self.kind.noise_rad
+        self._noise = self._rng.normal(0.0, sigma, self.dof) if sigma > 0.0 else None
 
     def _scale(self, qd: np.ndarray) -> tuple[np.ndarray, float]:
         """``qd`` scaled into the speed limits as a whole, and the factor."""
@@ -258,23 +374,40 @@ class Plant:
     def step(self, qd_cmd) -> StepInfo:
         """Apply the joint velocity command ``qd_cmd`` (n,) (rad/s) for one control period."""
         qd_cmd = _vector(qd_cmd, self.dof, "qd_cmd")
-        qd, scale = self._scale(qd_cmd)
-        self._ctrl_ref[:] = qd
-        self._ctrl_vel[:] = qd
-        m, d = self.model, self.data
-        mujoco.mj_step(m, d, nstep=self.n_substeps)
-        # Anti-windup. The servo acts on its reference one substep ahead (actearly), so the
-        # reference it sees next, act + qd timestep, is held within max_error of q.
-        ref, centre = self._act, self._qpos - qd * self.timestep
-        np.minimum(ref, centre + self._max_error, out=ref)
-        np.maximum(ref, centre - self._max_error, out=ref)
+        m, d, drive = self.model, self.data, self._drive
+        if self._ideal_path:
+            qd, scale = self._scale(qd_cmd)
+            applied = qd
+        else:
+            delayed = qd_cmd
+            if self.kind.command_delay:
+                self._commands.append(qd_cmd)
+                delayed = self._commands.popleft()
+            qd, scale = self._scale(delayed)
+            applied = qd
+        if self._per_substep:
+            u, gain = self._u, self._lag_gain
+            for _ in range(self.n_substeps):
+                if gain is None:
+                    u = qd
+                else:
+                    u = u + gain * (qd - u)
+                drive.substep(u)
+            self._u = applied = np.array(u, dtype=float)
+        else:
+            drive.period(qd)
+        drive.end(applied)
         mujoco.mj_kinematics(m, d)  # poses and Jacobians of the new state
         mujoco.mj_comPos(m, d)
         dropped = None if self._holding is None else self._check_hold()
         saturated = np.abs(self._qfrc) >= self._tau_saturated
         if scale < 1.0:
             self.n_velocity_saturated += 1
-        self._last = StepInfo(d.time, qd_cmd, qd, scale, scale < 1.0, saturated, dropped)
+        if not self._measured_ideal:
+            self._history.append((self._qpos.copy(), self._qvel.copy()))
+            if self._noise is not None:
+                self._draw_noise()
+        self._last = StepInfo(d.time, qd_cmd, applied, scale, scale < 1.0, saturated, dropped)
         return self._last
 
     @property
@@ -293,8 +426,30 @@ class Plant:
         return self._qvel.copy()
 
     @property
+    def q_measured(self) -> np.ndarray:
+        """What a controller measures of :attr:`q` (n,) (rad): the joint angles
+        ``kind.measurement_delay`` control periods ago plus this period's noise
+        (``kind.noise_rad``); equal to :attr:`q` for a kind without either. Feed this to
+        the controller; measure safety on :attr:`q`."""
+        if self._measured_ideal:
+            return self._qpos.copy()
+        q = self._history[0][0].copy()
+        if self._noise is not None:
+            q += self._noise
+        return q
+
+    @property
+    def qd_measured(self) -> np.ndarray:
+        """What a controller measures of :attr:`qd` (n,) (rad/s): the joint velocities
+        ``kind.measurement_delay`` control periods ago (no noise)."""
+        if self._measured_ideal:
+            return self._qvel.copy()
+        return self._history[0][1].copy()
+
+    @property
     def tau(self) -> np.ndarray:
-        """Joint torques of the servo (n,) (N m), gravity compensation included."""
+        """Joint torques of the servo (n,) (N m), gravity compensation included (the
+        velocity servo's)."""
         return self._qfrc.copy()
 
     @property

@@ -34,6 +34,7 @@ from spherify.models.mjcf import (
     SERVO_BANDWIDTH,
     asset_path,
     flange_offset,
+    joint_names,
     link_names,
     pose_attrib,
     robot_tree,
@@ -283,11 +284,15 @@ def cell_mjcf(
     *,
     timestep: float = 0.0005,
     servo_bandwidth: float = SERVO_BANDWIDTH,
+    position_servo: tuple[float, float] | None = None,
 ) -> str:
     """MJCF text of the work cell ``cell`` (default :func:`pick_place_cell`) with ``robot``.
 
     ``timestep``: physics step (s); ``servo_bandwidth``: natural frequency (rad/s) of the
-    joint servo (:func:`models.mjcf.servo_gains`).
+    joint servo (:func:`models.mjcf.servo_gains`). ``position_servo``: ``(kp, kv)`` to drive
+    the arm with MuJoCo ``position`` actuators instead (``{joint}_pos``, ``ctrl`` = the
+    joint angle commanded, ``tau = kp (ctrl - q) - kv qd`` clamped by the joint's
+    ``actuatorfrcrange``, ``ctrlrange`` the joint range) and no gravity compensation.
     """
     cell = pick_place_cell(robot) if cell is None else cell
     if not isinstance(cell, Cell):
@@ -304,10 +309,33 @@ def cell_mjcf(
     if cell.tool is not None:
         _add_tool(base.find(f".//body[@name='{link_names(robot)[-1]}']"), robot, cell.tool)
     _add_objects(world, cell)
-    root.append(arm.find("actuator"))
+    if position_servo is None:
+        root.append(arm.find("actuator"))
+    else:
+        _position_actuators(root, robot, base, *position_servo)
     _add_welds(root, cell)
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _position_actuators(root: ET.Element, robot: RobotParams, base: ET.Element, kp, kv) -> None:
+    """MuJoCo ``position`` actuators on the arm's joints, gravity compensation removed."""
+    for body in base.iter("body"):
+        body.attrib.pop("gravcomp", None)
+    joint_default = root.find(f"default/default[@class='{robot.name}']/joint")
+    if joint_default is not None:
+        joint_default.attrib.pop("actuatorgravcomp", None)
+    actuator = _sub(root, "actuator")
+    for i, name in enumerate(joint_names(robot)):
+        _sub(
+            actuator,
+            "position",
+            name=f"{name}_pos",
+            joint=name,
+            kp=_num(kp),
+            kv=_num(kv),
+            ctrlrange=_vec(robot.q_min[i], robot.q_max[i]),
+        )
 
 
 def _root(robot: RobotParams, arm: ET.Element, timestep: float) -> ET.Element:
