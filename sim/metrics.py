@@ -67,8 +67,10 @@ class RunRecorder:
         self._qd_prev = np.array(qd0, dtype=float)
 
     def record(self, q, qd_cmd, sigma_min: float, latency_ns: int, tcp_error_m=None) -> None:
-        """One control step: measured ``q`` (rad), the command sent (rad/s), the plant's
-        ``sigma_min``, the controller's latency (ns) and, if tracked, the TCP error (m)."""
+        """One control step: the plant's TRUE ``q`` (rad; :attr:`sim.Plant.q`, never the
+        controller's measurement :attr:`sim.Plant.q_measured` nor the command), the command
+        sent (rad/s), the plant's ``sigma_min``, the controller's latency (ns) and, if
+        tracked, the TCP error (m)."""
         q = np.asarray(q, dtype=float)
         qd = np.asarray(qd_cmd, dtype=float)
         self.steps += 1

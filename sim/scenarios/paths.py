@@ -47,7 +47,7 @@ from spherify.models.robots import RobotParams
 
 from ..controllers import make_controller
 from ..metrics import RunRecorder
-from ..plant import Plant
+from ..plant import Plant, plant_spec
 from ..scene import empty_cell
 from .reference import WaypointPath, axis_angle_matrix, tool_down
 
@@ -252,9 +252,20 @@ def run_path(
     controller_name: str,
     robot: RobotParams = models.UR10E,
     plant: Plant | None = None,
+    kind=None,
 ) -> dict:
-    """Run ``path`` with ``controller_name`` on the MuJoCo plant; one row of metrics."""
-    plant = Plant.from_robot(robot, empty_cell()) if plant is None else plant
+    """Run ``path`` with ``controller_name`` on the MuJoCo plant; one row of metrics.
+
+    ``plant``: the plant to run on (default: a new one of ``robot`` in an empty cell, of
+    ``kind``: a :class:`~sim.plant_kinds.PlantKind`, a spec string or None for the velocity
+    servo; not both). The controller gets the plant's measured state
+    (:attr:`Plant.q_measured`); bands, limits and the TCP error are measured on its true
+    state (:attr:`Plant.q`, :attr:`Plant.tcp_pose`). The row's ``plant`` is the kind's spec.
+    """
+    if plant is None:
+        plant = Plant.from_robot(robot, empty_cell(), kind=kind)
+    elif kind is not None:
+        raise ValueError("give plant or kind, not both")
     plant.set_tcp_offset(np.eye(4))
     ctl = make_controller(controller_name, robot, plant.dt)
     plant.reset(path.q0)
@@ -266,18 +277,23 @@ def run_path(
     for k in range(steps):
         t = k * plant.dt
         target, twist = path.reference.sample(t)
-        q = plant.q
+        q_measured = plant.q_measured
         err = float(np.linalg.norm(plant.tcp_pose[:3, 3] - target[:3, 3]))
         t0 = clock()
-        qd = ctl.step(q, target, twist=twist)
+        qd = ctl.step(q_measured, target, twist=twist)
         latency = clock() - t0
-        rec.record(q, qd, plant.sigma_min(), latency, err)
+        rec.record(plant.q, qd, plant.sigma_min(), latency, err)
         if t >= path.reference.duration and math.isnan(done_at) and err < _DONE_M:
             done_at = t
         stall = stall + 1 if np.abs(qd).max() < _STALL_SPEED and err > _DONE_M else 0
         halted = halted or stall * plant.dt >= 0.2 or bool(getattr(ctl, "halted", False))
         plant.step(qd)
-    row = {"path": path.name, "controller": controller_name, **rec.summary()}
+    row = {
+        "path": path.name,
+        "controller": controller_name,
+        "plant": plant_spec(plant),
+        **rec.summary(),
+    }
     row["halted"] = bool(halted)
     row["time_to_complete_s"] = done_at
     return row

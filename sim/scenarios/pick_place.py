@@ -76,6 +76,7 @@ class PickPlaceResult:
     metrics: dict
     cycle_time_s: float
     trace: dict = field(default_factory=dict)
+    plant: str = "velocity"
 
     @property
     def success(self) -> bool:
@@ -85,6 +86,7 @@ class PickPlaceResult:
         return {
             "seed": self.seed,
             "controller": self.controller,
+            "plant": self.plant,
             "success": self.success,
             "objects": self.objects,
             "cycle_time_s": self.cycle_time_s,
@@ -169,10 +171,11 @@ class _Runner:
 
     def _step(self, target: np.ndarray, twist: np.ndarray) -> float:
         plant = self.plant
+        q_measured = plant.q_measured  # what the controller gets; metrics on the true q
         q = plant.q
         err = float(np.linalg.norm(plant.tcp_pose[:3, 3] - target[:3, 3]))
         t0 = self._clock()
-        qd = self.ctl.step(q, target, twist=twist)
+        qd = self.ctl.step(q_measured, target, twist=twist)
         latency = self._clock() - t0
         self.rec.record(q, qd, plant.sigma_min(), latency, err)
         if self.trace is not None:
@@ -196,7 +199,7 @@ class _Runner:
         """Track the TCP along a joint-space move from the measured q to ``q_goal``; a
         redundant arm's controller (``set_posture``) takes ``q_goal`` as its rest posture
         from here on, so its self-motion settles where the move ends."""
-        move = JointMove(self.plant.robot, self.plant.q, q_goal, self.plant.tcp_offset)
+        move = JointMove(self.plant.robot, self.plant.q_measured, q_goal, self.plant.tcp_offset)
         if self.plant.dof > 6 and hasattr(self.ctl, "set_posture"):  # a redundant arm
             self.ctl.set_posture(q_goal)
         return self._track(move, move.sample(move.duration)[0], tol)
@@ -230,15 +233,19 @@ def run_pick_place(
     n_objects: int = 3,
     trace: bool = False,
     on_step=None,
+    kind=None,
 ) -> PickPlaceResult:
     """One seeded pick-and-place run of ``controller`` on the MuJoCo plant.
 
-    ``trace``: keep the time series (t, q, qd, err) for plots; ``on_step(plant)``: called
-    after every control period (e.g. to render frames).
+    ``trace``: keep the time series (t, true q, qd command, err) for plots;
+    ``on_step(plant)``: called after every control period (e.g. to render frames);
+    ``kind``: the plant's kind (:class:`~sim.plant_kinds.PlantKind`, a spec string, or None
+    for the velocity servo). The controller gets :attr:`Plant.q_measured`; the metrics are
+    on the true state.
     """
     (controller,) = resolve_names([controller])
     cell, tasks = generate_tasks(seed, robot, n_objects)
-    plant = Plant.from_robot(robot, cell)
+    plant = Plant.from_robot(robot, cell, kind=kind)
     kin = _kinematics(robot)
     q0 = kin.nearest(_grasp_pose((0.5 * robot.reach, 0.0), 0.0, 0.4), kin.facing(0.0))
     plant.reset(q0)
@@ -251,7 +258,9 @@ def run_pick_place(
     trace_out = {}
     if run.trace is not None:
         trace_out = {k: np.array(v) for k, v in run.trace.items()}
-    return PickPlaceResult(seed, controller, objects, rec.summary(), plant.time, trace_out)
+    return PickPlaceResult(
+        seed, controller, objects, rec.summary(), plant.time, trace_out, plant.description
+    )
 
 
 @dataclass
