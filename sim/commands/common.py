@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import tempfile
 from pathlib import Path
 
 from spherify.models.robots import ROBOTS, UR10E, RobotParams
@@ -12,6 +14,8 @@ from spherify.sim.cli import CliError
 
 __all__ = [
     "add_robot",
+    "add_plant",
+    "plant_kind",
     "robot_named",
     "require_task",
     "add_output",
@@ -51,6 +55,28 @@ def require_task(robot: RobotParams, task: str, what: str) -> None:
         )
 
 
+def plant_kind(spec: str):
+    """``--plant SPEC`` as a :class:`~sim.plant_kinds.PlantKind` (argparse ``type``)."""
+    from spherify.sim.plant_kinds import parse_plant
+
+    try:
+        return parse_plant(spec)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_plant(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--plant",
+        type=plant_kind,
+        default="velocity",
+        metavar="SPEC",
+        help="plant kind (sim.plant_kinds): velocity (default), position[:kp=K,kv=K],"
+        " lag:S, delay:K (cmd_delay:K, meas_delay:K), noise:RAD, seed:N, comma-separated,"
+        " e.g. lag:0.1,delay:2,noise:1e-3",
+    )
+
+
 def add_output(parser: argparse.ArgumentParser, default: str) -> None:
     parser.add_argument(
         "--out", type=Path, default=Path(default), metavar="DIR", help="output directory"
@@ -64,6 +90,12 @@ def output_dir(path: Path) -> Path:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise CliError(f"--out {path}: cannot create the directory ({exc.strerror})") from exc
+    try:  # writable? (checked before a run, not after it)
+        fd, probe = tempfile.mkstemp(dir=path, prefix=".spherify-write-test-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise CliError(f"--out {path}: the directory is not writable ({exc.strerror})") from exc
     return path
 
 

@@ -11,7 +11,7 @@ from spherify.sim.render import Renderer, RenderError, write_gif
 from spherify.sim.scenarios.pick_place import run_pick_place
 from spherify.sim.scene import CAMERA
 
-from .common import add_output, add_robot, output_dir, robot_named, write_json
+from .common import add_output, add_plant, add_robot, output_dir, robot_named, write_json
 from .pick_place import format_table, summarize
 
 __all__ = ["HELP", "add_arguments", "run"]
@@ -49,6 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the cell")
     parser.add_argument("--objects", type=int, default=3, metavar="K", help="boxes (1-4)")
     parser.add_argument("--no-gif", action="store_true", help="skip the rendered GIF")
+    add_plant(parser)
     add_output(parser, "out/demo")
 
 
@@ -59,7 +60,9 @@ def run(args: argparse.Namespace) -> int:
     robot = robot_named(args.robot)
     gif = None if args.no_gif else _GifRecorder(every=round(1.0 / (_FPS * 0.002)))
     t0 = time.perf_counter()
-    result = run_pick_place(args.seed, "spherify", robot, args.objects, trace=True, on_step=gif)
+    result = run_pick_place(
+        args.seed, "spherify", robot, args.objects, trace=True, on_step=gif, kind=args.plant
+    )
     wall = time.perf_counter() - t0
     row = result.as_dict()
     summary = summarize([row])
@@ -74,11 +77,13 @@ def run(args: argparse.Namespace) -> int:
         else:
             note = f"no GIF: {gif.problem}"
     files.append(out / "demo.json")
-    text = write_json({"runs": [row], "summary": summary}, out / "demo.json")
+    text = write_json(
+        {"plant": args.plant.spec, "runs": [row], "summary": summary}, out / "demo.json"
+    )
     if args.json:
         print(text)
         return 0 if row["success"] else 1
-    print(format_table(summary))
+    print(format_table(summary, plant=args.plant.spec))
     print()
     for obj in row["objects"]:
         print(

@@ -10,7 +10,7 @@ from spherify.sim.cli import CliError
 from spherify.sim.controllers import BASELINES, CONTROLLERS, check_available, ours, resolve_names
 from spherify.sim.scenarios.paths import PATH_NAMES, build_path, path_names, run_path
 
-from .common import add_output, add_robot, fmt, output_dir, robot_named, write_json
+from .common import add_output, add_plant, add_robot, fmt, output_dir, robot_named, write_json
 
 __all__ = ["HELP", "add_arguments", "run", "format_table"]
 
@@ -33,6 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="controller (repeatable; default: ours with every task of the robot's family and"
         " every baseline)",
     )
+    add_plant(parser)
     add_output(parser, "out/paths")
 
 
@@ -49,19 +50,22 @@ def run(args: argparse.Namespace) -> int:
     jobs = [(p, c) for p in names for c in controllers]
     paths = {p: build_path(p, robot) for p in names}
     for p, c in tqdm(jobs, desc="paths", unit="run", disable=args.json, leave=False):
-        rows.append(run_path(paths[p], c, robot))
-    result = {"robot": robot.name, "paths": rows}
+        rows.append(run_path(paths[p], c, robot, kind=args.plant))
+    result = {"robot": robot.name, "plant": args.plant.spec, "paths": rows}
     text = write_json(result, out / "paths.json")
     if args.json:
         print(text)
     else:
-        print(format_table(rows))
+        print(format_table(rows, robot=robot.name, plant=args.plant.spec))
         print(f"\nwrote {out / 'paths.json'}")
     return 0
 
 
-def format_table(rows: list[dict]) -> str:
-    """One line per (path, controller)."""
+def format_table(rows: list[dict], robot: str | None = None, plant: str | None = None) -> str:
+    """One line per (path, controller); ``robot``, ``plant``: named in the header (the
+    plant defaults to the rows' ``plant``)."""
+    if plant is None and rows:
+        plant = rows[0].get("plant")
     head = (
         f"{'path':9s} {'controller':19s} {'band':>6s} {'viol':>6s} {'elbow':>7s} {'wrist':>7s}"
         f" {'|S|':>7s} {'sigma':>7s} {'peak':>5s} {'rms':>7s} {'final':>7s} {'halt':>5s}"
@@ -76,6 +80,9 @@ def format_table(rows: list[dict]) -> str:
         " |qd|/qd_max; rms, final: TCP",
         "error (m); halt: stood still off the path; done: time within 1 cm (s)",
         "",
+        ", ".join(
+            x for x in (f"robot {robot}" if robot else "", f"plant {plant}" if plant else "") if x
+        ),
         head,
         "-" * len(head),
     ]

@@ -14,7 +14,7 @@ from spherify.sim.controllers import CONTROLLERS, check_available, resolve_names
 from spherify.sim.plots import plot_controllers, plot_run
 from spherify.sim.scenarios.pick_place import run_pick_place
 
-from .common import add_output, add_robot, fmt, output_dir, robot_named, write_json
+from .common import add_output, add_plant, add_robot, fmt, output_dir, robot_named, write_json
 
 __all__ = ["HELP", "add_arguments", "run", "summarize", "format_table", "run_cells"]
 
@@ -35,12 +35,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--jobs", type=int, default=1, metavar="J", help="parallel worker processes"
     )
+    add_plant(parser)
     add_output(parser, "out/pick_place")
 
 
 def _one(job):
-    seed, controller, robot_name, objects, trace = job
-    result = run_pick_place(seed, controller, robot_named(robot_name), objects, trace=trace)
+    seed, controller, robot_name, objects, trace, plant = job
+    result = run_pick_place(
+        seed, controller, robot_named(robot_name), objects, trace=trace, kind=plant
+    )
     return result.as_dict(), result.trace
 
 
@@ -52,11 +55,12 @@ def run_cells(
     jobs: int = 1,
     progress: bool = True,
     trace_first: bool = True,
+    plant=None,
 ):
-    """Every (controller, seed) run; returns the run dicts and the first run's trace per
-    controller."""
+    """Every (controller, seed) run on the plant kind ``plant`` (a PlantKind, a spec string
+    or None); returns the run dicts and the first run's trace per controller."""
     work = [
-        (s, c, robot_name, objects, trace_first and i == 0)
+        (s, c, robot_name, objects, trace_first and i == 0, plant)
         for c in controllers
         for i, s in enumerate(seeds)
     ]
@@ -106,7 +110,8 @@ def summarize(runs: list[dict]) -> dict:
     return out
 
 
-def format_table(summary: dict) -> str:
+def format_table(summary: dict, plant: str | None = None) -> str:
+    """One line per controller; ``plant``: the plant kind named in the header."""
     head = (
         f"{'controller':19s} {'success':>9s} {'objects':>8s} {'band':>7s} {'viol':>6s}"
         f" {'cycle s':>8s} {'elbow':>6s} {'wrist':>6s} {'|S|':>6s} {'sigma':>7s} {'peak':>5s}"
@@ -119,6 +124,7 @@ def format_table(summary: dict) -> str:
         " |S| (m);",
         "sigma: min sigma of MuJoCo's TCP Jacobian; peak: max |qd|/qd_max; p50/p99: step latency",
         "",
+        *([f"plant {plant}"] if plant else []),
         head,
         "-" * len(head),
     ]
@@ -150,7 +156,13 @@ def run(args: argparse.Namespace) -> int:
     check_available(controllers, robot)
     seeds = list(range(args.seed, args.seed + args.runs))
     runs, traces = run_cells(
-        args.robot, controllers, seeds, args.objects, args.jobs, progress=not args.json
+        args.robot,
+        controllers,
+        seeds,
+        args.objects,
+        args.jobs,
+        progress=not args.json,
+        plant=args.plant,
     )
     summary = summarize(runs)
     figures = [str(plot_controllers(summary, out / "controllers.png"))]
@@ -165,11 +177,17 @@ def run(args: argparse.Namespace) -> int:
                 )
             )
         )
-    result = {"robot": args.robot, "runs": runs, "summary": summary, "figures": figures}
+    result = {
+        "robot": args.robot,
+        "plant": args.plant.spec,
+        "runs": runs,
+        "summary": summary,
+        "figures": figures,
+    }
     text = write_json(result, out / "pick_place.json")
     if args.json:
         print(text)
     else:
-        print(format_table(summary))
+        print(format_table(summary, plant=args.plant.spec))
         print(f"\nwrote {out / 'pick_place.json'} and {len(figures)} figures in {out}")
     return 0 if all(math.isfinite(r["cycle_time_s"]) for r in runs) else 1
