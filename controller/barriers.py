@@ -17,12 +17,20 @@ arm with unequal accelerations overshoot). Where the family models the set's cur
 braking deceleration, down to a tenth of it. Inside the threshold (``d < 0``) the row asks
 to move out at ``min(gain |d|, escape)``. Both are relaxed to what the acceleration bound
 allows from the previous command, ``u <= u_prev - |g| 0.95 a_g dt`` with ``u`` the approach
-speed: a barrier row alone can never make the QP infeasible, and where the braking curve
-was overrun the row demands near-full deceleration.
+speed, and never below the least ``u`` the step's box allows: a barrier row alone can never
+make the QP infeasible, and where the braking curve was overrun the row demands near-full
+deceleration.
+
+A lagging plant (a position servo, a velocity lag, delays) goes where the integrated command
+points, ahead of the measured angles: each set's row guards whichever of the measured ``q``
+and the integrated command ``q_ref`` is nearer its threshold.
 
 The side ``s`` of each set is the sign of ``m`` whenever the state is outside the
-threshold; inside it (a start inside a band) the side already held is kept, and without
-one the side is where the unconstrained task motion leads within 0.2 s.
+threshold; inside it the side already held is kept, and without one (a restart) the side the
+state is on, unless it is within a quarter of the threshold of the set, where the side the
+unconstrained task motion leads to within 0.2 s decides. Where the rows together are
+infeasible (two thresholds whose ways out conflict), :meth:`BarrierSet.relax_escapes` asks
+for less of the ways out, down to "no deeper".
 """
 
 from __future__ import annotations
@@ -43,6 +51,7 @@ __all__ = ["BarrierSet", "Constraint", "threshold"]
 _ESCAPE = 0.2  # rad/s: joint-space speed of the way out of a threshold
 _LOOKAHEAD = 0.2  # s: horizon of the task motion that picks a side from inside a threshold
 _RELAX = 0.95  # share of the box's deceleration a relaxed row asks for
+_BOX_SLACK = 1e-6  # rad/s (times |grad|): a relaxed row's room above its least value in the box
 
 
 class Constraint(NamedTuple):
@@ -109,6 +118,7 @@ class BarrierSet:
         """Forget the sides held so far."""
         self.sides: dict[str, float] = {}
         self.on: list = []
+        self.escapes: list = []
 
     def distances(self, q) -> dict[str, float]:
         """The distance (rad or m) of every set of the family at ``q`` (n floats, rad)."""
@@ -123,23 +133,51 @@ class BarrierSet:
             gq += x * x
         return math.sqrt(gq) / gn
 
-    def rows(self, q: list, qd_prev: list, task_velocity) -> Constraint:
+    def _side_inside(self, name: str, m: float, m_min: float, ahead) -> float:
+        """The side (+-1) of the set ``name`` for a state inside its threshold (distance
+        ``m``, threshold ``m_min``): the side already held, else the side the state is on,
+        unless it is within a quarter of the threshold of the set, where ``ahead()`` (the
+        distance the unconstrained task motion leads to within 0.2 s) decides. A restart
+        next to a barrier so stays on its side: no side is ever chosen across the set."""
+        side = self.sides.get(name)
+        if side is None:
+            if m >= 0.25 * m_min or -m >= 0.25 * m_min:
+                x = m
+            else:
+                x = ahead()
+                x = x if x != 0.0 else m
+            side = self.sides[name] = 1.0 if x >= 0.0 else -1.0
+        return side
+
+    def rows(
+        self,
+        q: list,
+        qd_prev: list,
+        task_velocity,
+        lo: list | None = None,
+        hi: list | None = None,
+        q_ref: list | None = None,
+    ) -> Constraint:
         """The rows of this step at ``q`` (n floats, rad) after the command ``qd_prev`` (n
-        floats, rad/s); ``task_velocity``: a callable giving the unconstrained task velocity
-        (rad/s), called only to pick the side of a threshold the state starts inside.
+        floats, rad/s), within the box ``lo``, ``hi`` (n floats, rad/s) of this step.
+
+        ``q_ref`` (n floats, rad): the integrated command, where a lagging plant is going
+        (a position servo settles there); each set's row guards whichever of ``q`` and
+        ``q_ref`` is nearer its threshold. ``task_velocity``: a callable giving the
+        unconstrained task velocity (rad/s), called only to pick the side of a threshold the
+        state starts inside. Each row is relaxed to what the box allows: never below its
+        least value in the box (plus 1e-6 |g| rad/s), so one row alone is always feasible.
 
         ``self.on`` lists ``(k, row, bound, joint)`` for the rows ``row . qd <= bound`` that
-        can bind (``joint``: the only nonzero column of an angle set's row, else None).
+        can bind (``joint``: the only nonzero column of an angle set's row, else None);
+        ``self.escapes`` lists ``(k, floor, allowed)`` of the rows asking to move out of a
+        threshold, for :meth:`relax_escapes`.
         """
-        on, inside = [], []
-        sides, gain, v_max, bf, n, dt = (
-            self.sides,
-            self.gain,
-            self._v_max,
-            self._brake_fraction,
-            self.n,
-            self.dt,
-        )
+        on, inside, escapes = [], [], []
+        if lo is None:
+            lo, hi = [-INF] * self.n, [INF] * self.n
+        sides, gain, v_max, bf = self.sides, self.gain, self._v_max, self._brake_fraction
+        n, dt = self.n, self.dt
         for k, s, m_min, joints, joint, a_fixed in self._spec:
             name = s.name
             if joint is not None:  # an angle: gradient +-1 on one joint, |g| = 1
@@ -148,10 +186,18 @@ class BarrierSet:
                     side = sides[name] = 1.0 if m > 0.0 else -1.0
                 else:
                     inside.append(name)
-                    side = sides.get(name)
-                    if side is None:
-                        ahead = m + _LOOKAHEAD * (g_joint * float(task_velocity()[joint]))
-                        side = sides[name] = 1.0 if (ahead if ahead != 0.0 else m) >= 0 else -1.0
+                    side = self._side_inside(
+                        name,
+                        m,
+                        m_min,
+                        lambda m=m, g=g_joint, j=joint: (
+                            m + _LOOKAHEAD * (g * float(task_velocity()[j]))
+                        ),
+                    )
+                if q_ref is not None:  # linear in the joint angle (within 90 deg of the set)
+                    m_ref = m + g_joint * (q_ref[joint] - q[joint])
+                    if side * m_ref < side * m:
+                        m = m_ref
                 d = side * m - m_min
                 if d >= 0.0:
                     rate, brake = gain * d, math.sqrt(2.0 * (bf * a_fixed) * d)
@@ -161,11 +207,17 @@ class BarrierSet:
                 else:
                     rate = -gain * d
                     allowed = -(_ESCAPE if _ESCAPE < rate else rate)
+                r = -side * g_joint
                 row = [0.0] * n
-                row[joint] = -side * g_joint
-                # Relaxed to what the acceleration bound allows from the previous command.
-                braked = -side * (g_joint * qd_prev[joint]) - (_RELAX * a_fixed) * dt
-                on.append((k, row, braked if braked > allowed else allowed, joint))
+                row[joint] = r
+                # Relaxed to what the acceleration bound allows from the previous command,
+                # and never below the least the box allows.
+                braked = r * qd_prev[joint] - (_RELAX * a_fixed) * dt
+                box = r * (lo[joint] if r > 0.0 else hi[joint]) + _BOX_SLACK
+                floor = braked if braked > box else box
+                if d < 0.0:
+                    escapes.append((k, floor, allowed))
+                on.append((k, row, floor if floor > allowed else allowed, joint))
                 continue
             m, g = s.distance_and_gradient(q)
             gn = 0.0
@@ -174,15 +226,23 @@ class BarrierSet:
             gn = math.sqrt(gn)
             if gn < 1e-9:
                 continue  # the distance is at an extremum: nothing to guard this step
+
             if m >= m_min or -m >= m_min:
                 side = sides[name] = 1.0 if m > 0.0 else -1.0
             else:
                 inside.append(name)
-                side = sides.get(name)
-                if side is None:
+
+                def ahead(m=m, g=g, joints=joints):
                     qd_task = task_velocity().tolist()
-                    ahead = m + _LOOKAHEAD * sum(g[j] * qd_task[j] for j in joints)
-                    side = sides[name] = 1.0 if (ahead if ahead != 0.0 else m) >= 0 else -1.0
+                    return m + _LOOKAHEAD * sum(g[j] * qd_task[j] for j in joints)
+
+                side = self._side_inside(name, m, m_min, ahead)
+            q_row = q
+            if q_ref is not None and any(q_ref[j] != q[j] for j in joints):
+                m_ref, g_ref = s.distance_and_gradient(q_ref)
+                gn_ref = math.sqrt(sum(g_ref[j] * g_ref[j] for j in joints))
+                if side * m_ref < side * m and gn_ref >= 1e-9:
+                    m, g, gn, q_row = m_ref, g_ref, gn_ref, q_ref
             a_g = a_fixed if a_fixed is not None else self._deceleration(g, joints, gn)
             d = (side * m - m_min) / gn
             if d >= 0.0:
@@ -191,7 +251,7 @@ class BarrierSet:
                     reach += abs(g[j]) * v_max[j]
                 a_b, rate = bf * a_g, gain * d
                 if s.has_curvature:
-                    allowed = self._curved(s, q, qd_prev, g, side, gn, d, a_b, rate, reach)
+                    allowed = self._curved(s, q_row, qd_prev, g, side, gn, d, a_b, rate, reach)
                     if allowed is None:
                         continue  # no command within the speed limits can reach the bound
                 else:
@@ -203,22 +263,39 @@ class BarrierSet:
                 rate = -gain * d
                 allowed = -gn * (_ESCAPE if _ESCAPE < rate else rate)
             row = [0.0] * n
-            u = 0.0
+            u = box = 0.0
             for j in joints:
-                row[j] = -side * g[j]
+                r = row[j] = -side * g[j]
                 u += g[j] * qd_prev[j]
+                box += r * (lo[j] if r > 0.0 else hi[j])
             braked = -side * u - gn * (_RELAX * a_g) * dt
-            on.append((k, row, braked if braked > allowed else allowed, None))
-        self.on = on
+            box += _BOX_SLACK * gn
+            floor = braked if braked > box else box
+            if d < 0.0:
+                escapes.append((k, floor, allowed))
+            on.append((k, row, floor if floor > allowed else allowed, None))
+        self.on, self.escapes = on, escapes
         return Constraint(self.G, self.h, tuple(inside), not self._write(on))
 
-    @staticmethod
-    def _curved(s, q, qd_prev, g, side, gn, d, a_b, rate, reach):
+    def relax_escapes(self, alpha: float) -> bool:
+        """Ask the rows inside a threshold for ``alpha`` (0..1) of their way out (0: only not
+        to go deeper), for a step where the rows together are infeasible (two thresholds
+        whose ways out conflict); whether there was any such row. ``G`` is unchanged."""
+        if not self.escapes:
+            return False
+        bounds = {k: (f if f > alpha * a else alpha * a) for k, f, a in self.escapes}
+        self.on = [(k, row, bounds.get(k, b), j) for k, row, b, j in self.on]
+        for k, b in bounds.items():
+            self.h[k] = b
+        return True
+
+    def _curved(self, s, q, qd_prev, g, side, gn, d, a_b, rate, reach):
         """The allowed approach speed (|g| rad/s) of a set with curvature at the joint-space
         distance ``d`` (rad) outside the threshold, or None when no command within the speed
         limits can reach it (``reach``): the part of ``v^T Hess(m) v`` toward the threshold
-        comes off the braking deceleration, down to a tenth of it. The curvature is asked
-        for only where the row can bind."""
+        comes off the braking deceleration, down to a tenth of it, and its second-order drop
+        over one period (``toward dt^2 / 2``) off the allowed speed, so the discrete step does
+        not cross the threshold. The curvature is asked for only where the row can bind."""
         floor = 0.1 * a_b * gn
         if gn * min(rate, math.sqrt(2.0 * floor * d / gn)) >= reach:
             return None
@@ -227,6 +304,8 @@ class BarrierSet:
         a = floor if floor > a else a
         brake = math.sqrt(2.0 * a * d / gn)  # sqrt(2 a b) in m units, over |grad|
         allowed = gn * (brake if brake < rate else rate)
+        if toward > 0.0:
+            allowed -= 0.5 * toward * self.dt
         return None if allowed >= reach else allowed
 
     def _write(self, on: list) -> bool:

@@ -15,13 +15,28 @@ TASKS = ("tcp", "decoupled")
 SOLVERS = ("daqp", "osqp", "proxqp", "qpsolvers")
 
 
+def _number(value) -> bool:
+    """Whether ``value`` is a real number (a bool is not)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def _positive(name: str, value: float, allow_zero: bool = False) -> None:
-    ok = isinstance(value, (int, float)) and math.isfinite(value)
+    ok = _number(value) and math.isfinite(value)
     ok = ok and (value >= 0.0 if allow_zero else value > 0.0)
     if not ok:
         raise ValueError(
             f"{name} must be a finite number {'>=' if allow_zero else '>'} 0, got {value!r}"
         )
+
+
+def _flag(name: str, value, allow_none: bool = False) -> None:
+    if not (isinstance(value, bool) or (allow_none and value is None)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+
+
+def _choice(name: str, value, choices: tuple) -> None:
+    if not (isinstance(value, str) and value in choices):
+        raise ValueError(f"{name} must be one of {choices}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -57,16 +72,18 @@ class BarrierConfig:
     brake_fraction: float = 0.5
 
     def __post_init__(self) -> None:
+        for name in ("elbow", "wrist", "shoulder"):
+            _flag(name, getattr(self, name))
+        _flag("q2_model", self.q2_model, allow_none=True)
         for name in ("elbow_deg", "wrist_deg", "q2_model_deg"):
             _positive(name, getattr(self, name))
             if getattr(self, name) >= 45.0:
                 raise ValueError(f"{name} must be below 45 deg, got {getattr(self, name)}")
         _positive("shoulder_m", self.shoulder_m)
         _positive("gain", self.gain)
-        if not (0.0 < self.brake_fraction <= 1.0):
+        if not (_number(self.brake_fraction) and 0.0 < self.brake_fraction <= 1.0):
             raise ValueError(f"brake_fraction must be in (0, 1], got {self.brake_fraction!r}")
-        if self.q2_method not in METHODS:
-            raise ValueError(f"q2_method must be one of {METHODS}, got {self.q2_method!r}")
+        _choice("q2_method", self.q2_method, METHODS)
 
 
 @dataclass(frozen=True)
@@ -83,7 +100,9 @@ class ControllerConfig:
     ``solver``: "daqp" (default), "osqp" (persistent workspace), "proxqp" or "qpsolvers"
     (any solver qpsolvers knows, named by ``qpsolvers_solver``). ``smoothing``: pass the
     command through ruckig (velocity interface, ``max_jerk`` rad/s^3) before output.
-    ``tcp_offset``: 4x4 flange -> TCP transform.
+    ``tcp_offset``: 4x4 flange -> TCP transform. ``max_command_lead_rad``: how far (per
+    joint, rad) the integrated command the barriers guard may lead the measured angles (a
+    lagging plant's following error; at least the largest ``lag (s) * speed (rad/s)``).
     """
 
     task: str = "tcp"
@@ -101,17 +120,20 @@ class ControllerConfig:
     smoothing: bool = False
     max_jerk: float = 1000.0
     tcp_offset: tuple | None = None
+    max_command_lead_rad: float = 0.3
 
     def __post_init__(self) -> None:
-        if self.task not in TASKS:
-            raise ValueError(f"task must be one of {TASKS}, got {self.task!r}")
-        if self.solver not in SOLVERS:
-            raise ValueError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
+        _positive("max_command_lead_rad", self.max_command_lead_rad, allow_zero=True)
+        _choice("task", self.task, TASKS)
+        _choice("solver", self.solver, SOLVERS)
+        if not isinstance(self.qpsolvers_solver, str):
+            raise ValueError(f"qpsolvers_solver must be a string, got {self.qpsolvers_solver!r}")
+        _flag("smoothing", self.smoothing)
         for name in ("kp_pos", "kp_rot", "v_max", "w_max", "rot_weight_m", "max_jerk"):
             _positive(name, getattr(self, name))
         _positive("damping", self.damping, allow_zero=True)
         _positive("joint_margin_deg", self.joint_margin_deg, allow_zero=True)
-        if not (0.0 < self.speed_scale <= 1.0):
+        if not (_number(self.speed_scale) and 0.0 < self.speed_scale <= 1.0):
             raise ValueError(f"speed_scale must be in (0, 1], got {self.speed_scale!r}")
         if not isinstance(self.barriers, BarrierConfig):
             raise ValueError("barriers must be a BarrierConfig")

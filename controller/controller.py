@@ -36,8 +36,8 @@ from .tasks import PostureTask, make_task
 __all__ = ["SingularityAwareController"]
 
 _Q_TOL = 1e-6  # rad: measured q may sit this far outside the limits before it is an error
-_BOX_TOL = 1e-7  # rad/s: solver tolerance accepted on the box before clipping
-_ROW_TOL = 1e-7  # rad/s (the rows are scaled as joint-space speeds times |grad|)
+_BOX_TOL = 1e-6  # rad/s: the solvers' primal tolerance, accepted on the box before clipping
+_ROW_TOL = 1e-6  # rad/s (the rows are scaled as joint-space speeds times |grad|)
 # The codes as module constants: an Enum member lookup costs more than a global's.
 _TRACKING, _FALLBACK = StatusCode.TRACKING, StatusCode.FALLBACK
 _STOPPED, _STOPPING = StatusCode.STOPPED, StatusCode.STOPPING
@@ -87,7 +87,7 @@ class SingularityAwareController:
         self.robot, self.dt, self.config, self.n = robot, dt, config, robot.dof
         n = self.n
         self.kinematics = family.float_kinematics(robot, config.tcp_offset_matrix())
-        self.task = make_task(config.task, self.kinematics, config)
+        self.task = make_task(config.task, self.kinematics, config, robot)
         self.bounds = JointBounds(
             robot, dt, math.radians(config.joint_margin_deg), config.speed_scale
         )
@@ -119,6 +119,9 @@ class SingularityAwareController:
         self._q_min = tuple(v - _Q_TOL for v in robot.q_min)
         self._q_max = tuple(v + _Q_TOL for v in robot.q_max)
         self._posture_fixed = None if posture is None else self._check_q(posture, "posture")
+        self._max_lead = config.max_command_lead_rad
+        self._brake_H, self._zeros = np.eye(n), np.zeros(n)
+        self._events: list = []
         self._smoother = (
             JerkLimiter(n, dt, robot.qdd_max, config.max_jerk) if config.smoothing else None
         )
@@ -131,6 +134,7 @@ class SingularityAwareController:
         self._seeded = qd0 is not None
         self._stopping = False
         self._info = None
+        self._q_ref = None
         self.posture = self._posture_fixed
         self.barriers.reset()
         if self._smoother is not None:
@@ -191,12 +195,16 @@ class SingularityAwareController:
         )
 
     def _seed(self, qd_measured) -> None:
-        """On the first step after a reset, the measured joint speeds become the previous
-        command of the acceleration bound."""
+        """On the first step after a reset, the measured joint speeds, clipped into the speed
+        limits (event "qd_measured_clipped"), become the previous command of the
+        acceleration bound."""
         if qd_measured is not None:
             qd_meas = self._check_vec(qd_measured, "qd_measured")
             if not self._seeded:
-                self._qd_prev = qd_meas
+                clipped = [max(-v, min(v, x)) for x, v in zip(qd_meas, self.bounds.v_max)]
+                if clipped != qd_meas:
+                    self._events.append("qd_measured_clipped")
+                self._qd_prev = clipped
         self._seeded = True
 
     # -- the control step ----------------------------------------------------------------
@@ -206,16 +214,24 @@ class SingularityAwareController:
         ``q`` (n,) rad: measured joint angles. ``target``: TCP pose in the base frame, a
         4x4 matrix, a ``(position, quaternion_wxyz)`` pair or a :class:`Target`; ``twist``
         (6,) [m/s; rad/s]: optional feed-forward of the reference. ``qd_measured`` (n,)
-        rad/s: seeds the acceleration bound on the first step after :meth:`reset`;
-        afterwards the previous command is the reference (the limit applies to the
-        command sequence the robot receives).
+        rad/s: seeds the acceleration bound on the first step after :meth:`reset`, clipped
+        into the speed limits; afterwards the previous command is the reference (the limit
+        applies to the command sequence the robot receives).
+
+        The barriers guard both ``q`` and the integrated command (where a lagging plant is
+        going; kept within ``config.max_command_lead_rad`` of ``q``). A failed solve (no
+        answer, an exception, a malformed or out-of-bounds answer) gives, in order: the same
+        QP with the ways out of the thresholds relaxed, the least-speed command that keeps
+        every row, and the previous command scaled down within the box.
         """
         q = self._check_q(q)
+        self._events = []
         self._seed(qd_measured)
         if self.posture is None and self.posture_task is not None:
             self.posture = q
         goal = None if self._stopping else parse_target(target, twist)
         qd_prev = self._qd_prev
+        q_ref = self._lead(q)
         lo, hi = self.bounds.compute(q, qd_prev)
 
         if goal is None:
@@ -225,16 +241,16 @@ class SingularityAwareController:
             return np.array(qd)
 
         neg_v, J, errors = self.task.evaluate(q, goal)
+        if self.task.unwinding:
+            self._events.append("unwinding")
         H, f = self._objective(J, neg_v, q)
-        G, h, inside, same_G = self.barriers.rows(q, qd_prev, self._task_velocity)
-        x = self.qp.solve(H, f, G, h, lo, hi, same_G)
-        qd = None if x is None else self._accept(x, lo, hi)
-        if qd is None:
+        G, h, inside, same_G = self.barriers.rows(q, qd_prev, self._task_velocity, lo, hi, q_ref)
+        x = self._solve(H, f, G, h, lo, hi, same_G)
+        code = _TRACKING
+        if x is None:
             code = _FALLBACK
-            qd = [min(max(0.0, a), b) for a, b in zip(lo, hi)]
-            x = np.array(qd)
-        else:
-            code = _TRACKING
+            x = self._fallback(H, f, G, h, lo, hi)
+        qd = x.tolist()
         if self._smoother is not None:
             x = self._smoother.step_within(
                 x, np.array(lo), np.array(hi), G, np.array(h), self._qd_prev, _ROW_TOL
@@ -242,6 +258,67 @@ class SingularityAwareController:
             qd = x.tolist()
         self._finish(q, qd, lo, hi, code, errors, True, inside)
         return x
+
+    def _lead(self, q: list) -> list:
+        """The integrated command (rad) before this step, advanced by the last command and
+        kept within ``max_command_lead_rad`` of the measured ``q``; ``q`` after a reset."""
+        ref, lead, dt = self._q_ref, self._max_lead, self.dt
+        if ref is None:
+            ref = list(q)
+        else:
+            ref = [r + v * dt for r, v in zip(ref, self._qd_prev)]
+            ref = [x + (lead if r - x > lead else (-lead if x - r > lead else r - x))
+                   for r, x in zip(ref, q)]  # fmt: skip
+        self._q_ref = ref
+        return ref
+
+    def _solve(self, H, f, G, h, lo, hi, same_G) -> np.ndarray | None:
+        """The backend's answer accepted by :meth:`_accept`, or None (with the reason in the
+        step's events) when it gave none, raised, or gave a malformed one."""
+        try:
+            x = self.qp.solve(H, f, G, h, lo, hi, same_G)
+        except Exception:  # a backend fault is a failed solve, never an exception of step
+            self._events.append("solver_error")
+            return None
+        if x is None:
+            return None
+        if not isinstance(x, np.ndarray) or x.shape != (self.n,):
+            self._events.append("solver_malformed")
+            return None
+        return x if self._accept(x, lo, hi) is not None else None
+
+    def _fallback(self, H, f, G, h, lo, hi) -> np.ndarray:
+        """The command of a step whose QP failed (see :meth:`step`)."""
+        for alpha in (0.5, 0.25, 0.0):  # two thresholds whose ways out conflict
+            if not self.barriers.relax_escapes(alpha):
+                break
+            self._events.append(f"escape_relaxed_{alpha:g}")
+            x = self._solve(H, f, G, h, lo, hi, True)
+            if x is not None:
+                return x
+        # The stop that keeps every row: the least-speed command within the box and rows.
+        x = self._solve(self._brake_H, self._zeros, G, h, lo, hi, True)
+        if x is not None:
+            self._events.append("brake_qp")
+            return x
+        self._events.append("brake_scaled")
+        return np.array(self._scaled_stop(lo, hi))
+
+    def _scaled_stop(self, lo: list, hi: list) -> list:
+        """The previous command scaled down as far as the box allows (its direction, and so
+        the rates of every distance, kept), or each joint braked within the box where no
+        common scale fits."""
+        a, b = 0.0, 1.0
+        for p, lo_j, hi_j in zip(self._qd_prev, lo, hi):
+            if p > 0.0:
+                a, b = max(a, lo_j / p), min(b, hi_j / p)
+            elif p < 0.0:
+                a, b = max(a, hi_j / p), min(b, lo_j / p)
+            elif not lo_j <= 0.0 <= hi_j:
+                a, b = 1.0, 0.0
+        if a <= b:
+            return [a * p for p in self._qd_prev]
+        return [min(max(0.0, x), y) for x, y in zip(lo, hi)]
 
     def _objective(self, J: list, neg_v: tuple, q: list):
         """``H = J^T W J + damping I`` (n, n) and ``f = -(W J)^T v_des`` (n,), from the task
@@ -290,7 +367,7 @@ class SingularityAwareController:
 
     def _finish(self, q, qd, lo, hi, code, errors, solved, inside) -> None:
         self._qd_prev = qd
-        self._info = (q, qd, lo, hi, code, errors, solved, inside)
+        self._info = (q, qd, lo, hi, code, errors, solved, inside, tuple(self._events))
 
     # -- what happened -------------------------------------------------------------------
     @property
@@ -298,7 +375,7 @@ class SingularityAwareController:
         """What limited the last step (computed on demand, off the hot path)."""
         if self._info is None:
             return ControllerStatus()
-        q, qd, lo, hi, code, errors, solved, inside = self._info
+        q, qd, lo, hi, code, errors, solved, inside, events = self._info
         limited = self.bounds.active(qd, lo, hi)
         active = ()
         if solved:  # the last step's rows are still in the barrier set
@@ -320,4 +397,5 @@ class SingularityAwareController:
             position_error_m=float(e_pos),
             rotation_error_rad=float(e_rot),
             margins=self.barriers.distances(q),
+            events=events,
         )

@@ -25,14 +25,26 @@ def quat_to_matrix(quat) -> np.ndarray:
     )
 
 
-@dataclass
+@dataclass(frozen=True)
 class Target:
     """A TCP target in the robot base frame: ``position`` (3,) m, ``rotation`` (3, 3), and a
-    feed-forward ``twist`` (6,) = [v (m/s); w (rad/s)] of the reference (zeros if static)."""
+    feed-forward ``twist`` (6,) = [v (m/s); w (rad/s)] of the reference (zeros if static).
+    Checked at construction (shapes, finiteness, a proper rotation): ``ValueError``."""
 
     position: np.ndarray
     rotation: np.ndarray
-    twist: np.ndarray
+    twist: np.ndarray = None
+
+    def __post_init__(self) -> None:
+        p = _array(self.position, (3,), "target position")
+        R = _array(self.rotation, (3, 3), "target rotation")
+        _check_rotation(R.ravel().tolist(), "target rotation")
+        tw = _NO_TWIST if self.twist is None or self.twist is _NO_TWIST else None
+        if tw is None:
+            tw = _array(self.twist, (6,), "twist")
+        object.__setattr__(self, "position", p)
+        object.__setattr__(self, "rotation", R)
+        object.__setattr__(self, "twist", tw)
 
     @classmethod
     def from_pose(cls, pose, twist=None) -> Target:
@@ -41,6 +53,20 @@ class Target:
 
 _NO_TWIST = np.zeros(6)
 _NO_TWIST.flags.writeable = False
+
+
+def _array(x, shape: tuple, name: str) -> np.ndarray:
+    """``x`` as a finite float array of ``shape``, or a ValueError naming ``name``."""
+    try:
+        arr = np.array(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(
+            f"{name} must be numbers of shape {shape}, got {type(x).__name__}"
+        ) from exc
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    _finite(arr, name)
+    return arr
 
 
 def _finite(arr: np.ndarray, name: str) -> None:

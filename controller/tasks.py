@@ -29,12 +29,17 @@ __all__ = ["TcpTask", "DecoupledTask", "PostureTask", "make_task"]
 
 class TcpTask:
     """Track the TCP pose with the TCP Jacobian. ``kinematics``: the family's float
-    kinematics (``pose_jacobian(q) -> (p, R, J)``); ``config``: gains and caps."""
+    kinematics (``pose_jacobian(q) -> (p, R, J)``); ``config``: gains and caps; ``robot``:
+    the arm (its last joint's limits, for :meth:`unwind`)."""
 
     name = "tcp"
 
-    def __init__(self, kinematics, config: ControllerConfig):
+    def __init__(self, kinematics, config: ControllerConfig, robot):
         self.kinematics, self.config = kinematics, config
+        n = self.n = robot.dof
+        margin = math.radians(config.joint_margin_deg)
+        self._last_range = (robot.q_min[n - 1] + margin, robot.q_max[n - 1] - margin)
+        self.unwinding = False
         # E = R_target R^T with numpy's product: BLAS fuses multiply-adds, which Python
         # floats cannot reproduce bit for bit (the same holds for H, f).
         self._rotations = np.empty(18)
@@ -51,8 +56,34 @@ class TcpTask:
         self._pack_18(self._rotations, 0, *tR, *R)
         e = rotation_vector(self._R_target.dot(self._RT).tolist())  # of R_target R^T
         d = (tp[0] - p[0], tp[1] - p[1], tp[2] - p[2])
-        errors = (d, math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]))
-        return self._twist(d, e, tw), J, errors
+        angle = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+        errors = (d, angle)
+        return self._twist(d, self.unwind(e, angle, q, J), tw), J, errors
+
+    def unwind(self, e: tuple, angle: float, q: list, J: list) -> tuple:
+        """The rotation error to close (rad): ``e``, the shortest rotation, unless it is
+        mostly about the last joint's axis and would turn that joint past its limit while
+        the other way round (``angle - 2 pi``) stays within it: then the long way, so a
+        wound tool joint (a UR's q6 near 2 pi) unwinds instead of stalling at its limit.
+        The choice is continuous: past half a turn the shortest rotation is the same way."""
+        self.unwinding = False
+        if angle < 1e-6:
+            return e
+        n = self.n
+        k = (e[0] / angle, e[1] / angle, e[2] / angle)
+        c = k[0] * J[4 * n - 1] + k[1] * J[5 * n - 1] + k[2] * J[6 * n - 1]  # k . z_n
+        if -0.9 < c < 0.9:
+            return e
+        lo, hi = self._last_range
+        short = q[n - 1] + angle * c
+        if lo <= short <= hi:
+            return e
+        long = q[n - 1] + (angle - 2.0 * math.pi) * c
+        if not lo <= long <= hi:
+            return e
+        self.unwinding = True
+        s = (angle - 2.0 * math.pi) / angle
+        return (e[0] * s, e[1] * s, e[2] * s)
 
     def _twist(self, d, e, tw) -> tuple:
         """``-v_des`` (6 floats) from the position error ``d`` (m), rotation error ``e``
@@ -86,7 +117,9 @@ class DecoupledTask(TcpTask):
         self._pack_18(self._rotations, 0, *tR, *R)
         e = rotation_vector(self._R_target.dot(self._RT).tolist())  # of R_target R^T
         d = (tp[0] - p[0], tp[1] - p[1], tp[2] - p[2])
-        errors = (d, math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]))
+        angle = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+        errors = (d, angle)
+        e = self.unwind(e, angle, q, J)
         bx, by, bz = self.kinematics.decoupling_point(tp, tR, q[0], q[4], z4)
         if tw is not None:
             # The feed-forward of B, to first order: the offset turns with the reference.
@@ -104,9 +137,9 @@ class DecoupledTask(TcpTask):
 _TASKS = {"tcp": TcpTask, "decoupled": DecoupledTask}
 
 
-def make_task(name: str, kinematics, config: ControllerConfig) -> TcpTask:
-    """The pose task called ``name`` ("tcp" or "decoupled")."""
-    return _TASKS[name](kinematics, config)
+def make_task(name: str, kinematics, config: ControllerConfig, robot) -> TcpTask:
+    """The pose task called ``name`` ("tcp" or "decoupled") of ``robot``."""
+    return _TASKS[name](kinematics, config, robot)
 
 
 class PostureTask:
@@ -116,7 +149,15 @@ class PostureTask:
     ``v_max`` (n,) rad/s and ``qdd_max`` (n,) rad/s^2: the joints' speed and acceleration
     bounds; ``dt`` (s); ``gain`` (1/s); ``weight`` (m^2/rad^2, against the TCP task's unit
     weight).
+
+    The null vector of a step is the solution of one 7 x 7 system, ``[J; n_prev] x = e_7``
+    with the previous step's ``n_prev`` (``x`` is then the null vector scaled by ``1 / (n_prev
+    . n)``); the first step, and any step where ``|n_prev . n| < 1/2`` or the system is
+    singular, takes the determinant formula instead (:meth:`null_vector`).
     """
+
+    #: The warm-started solve is taken while |x| = 1 / |n_prev . n| stays below this.
+    MAX_WARM_NORM = 2.0
 
     def __init__(self, n: int, v_max, qdd_max, dt: float, gain: float, weight: float):
         if n != 7:
@@ -127,36 +168,88 @@ class PostureTask:
         # Column indices of the 6 x 6 minors of J (column i left out of row i).
         self._minors = np.array([[c for c in range(n) if c != i] for i in range(n)])
         self._signs = np.array([(-1.0) ** i for i in range(n)])
+        # Two systems [J; n_prev] taking turns: one's solution is the other's last row.
+        self._systems = [np.zeros((n, n)), np.zeros((n, n))]
+        self._warm = False  # the current system's last row holds the previous null vector
+        self._e = np.zeros(n)
+        self._e[-1] = 1.0
+        self._outer = np.empty((n, n))
+        self._scaled = np.empty(n)
 
     def null_vector(self, J: np.ndarray) -> np.ndarray:
-        """Unit vector spanning the null space of a rank-6 (6, 7) ``J``: the generalised
-        cross product of its rows, ``n_i = (-1)^i det(J without column i)`` (zero if J
-        lost rank)."""
+        """Unit vector (n,) spanning the null space of a rank-6 (6, 7) ``J``: the generalised
+        cross product of its rows, ``n_i = (-1)^i det(J without column i)``, normalised (zero
+        if J lost rank); up to its sign and rounding (its sign follows the previous call's)."""
+        return self._null(J).copy()
+
+    def _null(self, J: np.ndarray) -> np.ndarray:
+        """:meth:`null_vector` as a view into the task's buffers (valid until the next call
+        but one)."""
+        M, out = self._systems
+        if self._warm:
+            M[:6] = J
+            x = out[6]
+            with np.errstate(all="ignore"):  # M singular: NaN (or inf), then the formula
+                _solve1(M, self._e, out=x)
+            norm = math.hypot(*x.tolist())
+            if norm < self.MAX_WARM_NORM:  # NaN (M singular) fails too
+                x /= norm
+                self._systems.reverse()
+                return x
         n = np.linalg.det(J[:, self._minors].transpose(1, 0, 2)) * self._signs
         norm = math.sqrt(float(n @ n))
-        return n / norm if norm > 0.0 else n
+        self._warm = norm > 0.0
+        if not self._warm:
+            return n
+        out[6] = n
+        out[6] /= norm
+        self._systems.reverse()
+        return out[6]
 
     def add(self, H: np.ndarray, f: np.ndarray, J: np.ndarray, q, posture, qd_prev) -> None:
         """Add the task to ``H`` (n, n) and ``f`` (n,) in place, at ``q`` (n floats, rad)
         with rest ``posture`` (rad) after the command ``qd_prev`` (n floats, rad/s)."""
-        n = self.null_vector(J)
+        n = self._null(J)
         s = self._speed(q, n.tolist(), posture, qd_prev)
         w = self.weight
-        H += w * np.outer(n, n)  # N = n n^T: J has rank 6, its null space is a line
-        f -= (w * s) * n
+        outer = self._outer
+        np.multiply.outer(n, n, out=outer)  # N = n n^T: J has rank 6, its null space is a line
+        outer *= w
+        H += outer
+        scaled = self._scaled
+        np.multiply(n, w * s, out=scaled)
+        f -= scaled
 
     def _speed(self, q, n, posture, qd_prev) -> float:
         """Speed (rad/s) of the self-motion ``s n`` toward the posture: ``n . gain (q_p -
         q)``, cut so that ``s n`` stays within half the speed limits and changes from the
         previous command's self-motion by at most half the acceleration bound."""
-        pull = s_prev = 0.0
+        n0, n1, n2, n3, n4, n5, n6 = n
+        q0, q1, q2, q3, q4, q5, q6 = q
+        p0, p1, p2, p3, p4, p5, p6 = posture
+        v0, v1, v2, v3, v4, v5, v6 = qd_prev
+        pull = (
+            n0 * (p0 - q0) + n1 * (p1 - q1) + n2 * (p2 - q2) + n3 * (p3 - q3)
+            + n4 * (p4 - q4) + n5 * (p5 - q5) + n6 * (p6 - q6)
+        )  # fmt: skip
+        s_prev = n0 * v0 + n1 * v1 + n2 * v2 + n3 * v3 + n4 * v4 + n5 * v5 + n6 * v6
         s_max = ds_max = math.inf
-        for ni, qi, pi, vi, hv, ha in zip(n, q, posture, qd_prev, self._half_v, self._half_a_dt):
-            pull += ni * (pi - qi)
-            s_prev += ni * vi
-            a = abs(ni)
-            if a > 0.0:
-                s_max = min(s_max, hv / a)
-                ds_max = min(ds_max, ha / a)
+        for ni, hv, ha in zip(n, self._half_v, self._half_a_dt):
+            if ni:  # min(s_max, hv / |ni|), min(ds_max, ha / |ni|)
+                a = abs(ni)
+                hv /= a
+                ha /= a
+                if hv < s_max:
+                    s_max = hv
+                if ha < ds_max:
+                    ds_max = ha
         s = max(-s_max, min(s_max, self.gain * pull))
         return s_prev + max(-ds_max, min(ds_max, s - s_prev))
+
+
+try:  # numpy's LAPACK solve without np.linalg.solve's checks (a microsecond, not four)
+    from numpy.linalg._umath_linalg import solve1 as _solve1
+except ImportError:  # pragma: no cover
+
+    def _solve1(a, b, out):
+        out[...] = np.linalg.solve(a, b)

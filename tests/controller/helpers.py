@@ -17,6 +17,7 @@ import functools
 import math
 
 import numpy as np
+from scipy.optimize import brentq
 
 from spherify import controller, models
 
@@ -159,3 +160,24 @@ def assert_kept_out(robot, qs, thresholds=None, tol=1e-6):
     for name, m_min in thresholds.items():
         assert d[name] >= m_min - tol, (name, d)
     return d
+
+
+def band_targets(robot):
+    """(set name, a configuration on that set) per family: the TCP poses of these lie deep
+    inside a band (for the UR every IK solution of the pose is on the set)."""
+    q = nominal(robot)
+    if family(robot) == "ur":
+        # Shoulder: the wrist point over the base axis, q2 by root finding on the geometry.
+        f = lambda q2: distances(robot, with_joint(q, 1, q2))["shoulder"]  # noqa: E731
+        q_shoulder = with_joint(q, 1, brentq(f, -2.5, -0.5))
+        return [
+            ("wrist", with_joint(q, 4, 0.0)),
+            ("elbow", with_joint(q, 2, 0.0)),
+            ("shoulder", q_shoulder),
+        ]
+    return [
+        ("wrist", with_joint(q, 5, math.pi)),
+        ("wrist", with_joint(q, 5, 0.0)),
+        ("elbow", with_joint(q, 3, panda_stretched_angle(robot))),
+        ("shoulder", np.array([0.0, 0.0, math.pi / 2, -1.6, 0.0, 1.6, 0.8])),
+    ]

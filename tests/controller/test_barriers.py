@@ -160,9 +160,11 @@ def test_a_row_alone_never_makes_the_step_infeasible(robot, rng):
 
 
 def test_sides_outside_inside_and_held(robot):
-    """Outside the threshold the side is the sign of the distance; a start inside takes the
-    side the task velocity reaches within 0.2 s; a side held is kept inside the threshold;
-    reset forgets it. The rows then ask to move out toward that side."""
+    """Outside the threshold the side is the sign of the distance; a start inside keeps the
+    side it is on (a restart next to a barrier never crosses the set), except within a
+    quarter of the threshold of the set, where the side the task velocity reaches within
+    0.2 s decides; a side held is kept inside the threshold; reset forgets it. The rows
+    then ask to move out toward that side."""
     joint, value, _ = {"ur": (4, 0.0, 1.0), "panda": (5, math.pi, -1.0)}[family(robot)]
     b = _single(robot, "wrist")
     (s,) = b.sets
@@ -187,7 +189,15 @@ def test_sides_outside_inside_and_held(robot):
         assert s.distance_and_gradient(q.tolist())[0] == pytest.approx(m0, abs=1e-12)
         b.rows(q.tolist(), zero, _zero(robot))
         assert b.sides == {"wrist": expected}
-    m_in = math.radians(1.0)
+    for m_park in (math.radians(3.99), math.radians(1.5), -math.radians(3.99)):
+        b.reset()  # parked inside the threshold, the task pulling across the set: stays
+        q = q_of(m_park)
+        qd_task = np.zeros(robot.dof)
+        qd_task[joint] = -50.0 * math.copysign(1.0, m_park) * slope[joint]
+        con = b.rows(q.tolist(), zero, lambda v=qd_task: v)
+        side = math.copysign(1.0, m_park)
+        assert b.sides == {"wrist": side} and side * rate_of_m(q) > 0
+    m_in = math.radians(0.5)
     for task_rate, expected in ((0.0, 1.0), (-1.0, -1.0), (1.0, 1.0)):
         b.reset()
         q = q_of(m_in)

@@ -9,7 +9,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
 
 from spherify import controller
 from tests.controller.helpers import (
@@ -18,11 +17,11 @@ from tests.controller.helpers import (
     WRIST,
     assert_hard_limits,
     assert_kept_out,
+    band_targets,
     distances,
     family,
     fk,
     nominal,
-    panda_stretched_angle,
     run_open_loop,
     tcp_error,
     tracking_pair,
@@ -53,27 +52,6 @@ def test_tcp_offset_is_tracked(robot):
     assert np.abs(fk(robot, qs[-1], tcp)[:3, :3] - target[:3, :3]).max() < 1e-5
 
 
-def band_targets(robot):
-    """(set name, a configuration on that set) per family: the TCP poses of these lie deep
-    inside a band (for the UR every IK solution of the pose is on the set)."""
-    q = nominal(robot)
-    if family(robot) == "ur":
-        # Shoulder: the wrist point over the base axis, q2 by root finding on the geometry.
-        f = lambda q2: distances(robot, with_joint(q, 1, q2))["shoulder"]  # noqa: E731
-        q_shoulder = with_joint(q, 1, brentq(f, -2.5, -0.5))
-        return [
-            ("wrist", with_joint(q, 4, 0.0)),
-            ("elbow", with_joint(q, 2, 0.0)),
-            ("shoulder", q_shoulder),
-        ]
-    return [
-        ("wrist", with_joint(q, 5, math.pi)),
-        ("wrist", with_joint(q, 5, 0.0)),
-        ("elbow", with_joint(q, 3, panda_stretched_angle(robot))),
-        ("shoulder", np.array([0.0, 0.0, math.pi / 2, -1.6, 0.0, 1.6, 0.8])),
-    ]
-
-
 def _run_band_target(robot, q_on, name):
     assert abs(distances(robot, q_on)[name]) < 1e-9, name
     T = fk(robot, q_on)
@@ -94,14 +72,9 @@ def test_angle_targets_deep_in_a_band_are_never_entered(robot):
                 assert tcp_error(robot, qs[-1], T) < 0.05, name
 
 
-#: Library issue (see the report): the kinematic integrator ends up to 6.5e-6 m inside
-#: the UR's 0.045 m shoulder threshold on these arms.
-SHOULDER_OVERSHOOT = {"ur3e", "ur20", "ur30"}
-
-
-def test_shoulder_target_is_never_entered(robot, request):
-    if robot.name in SHOULDER_OVERSHOOT:
-        request.applymarker(pytest.mark.xfail(strict=True, reason="shoulder overshoot"))
+def test_shoulder_target_is_never_entered(robot):
+    """Toward the TCP pose of a configuration on the shoulder set: the kinematic integrator
+    never enters the threshold (the row takes the set's curvature over a period off)."""
     for name, q_on in band_targets(robot):
         if name == "shoulder":
             _run_band_target(robot, q_on, name)

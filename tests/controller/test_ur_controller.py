@@ -26,27 +26,23 @@ UR = [r for _, r in sorted(models.ROBOTS.items()) if r.family.name == "ur"]
 ur_robot = pytest.mark.parametrize("robot", UR, ids=lambda r: r.name)
 
 
-@pytest.mark.parametrize(
-    "robot",
-    [
-        pytest.param(r, marks=pytest.mark.xfail(strict=True, reason="B off DecoupledModel's"))
-        if r.name == "ur3e"
-        else r
-        for r in UR
-    ],
-    ids=lambda r: r.name,
-)
+@ur_robot
 def test_decoupled_goal_is_the_targets_decoupling_point(robot):
-    # The old test's seed: on other seeds a few in a thousand goals give a B up to 0.1 m
-    # off DecoupledModel's (reported as a library issue), on every UR.
+    """B of a goal pose seen from a configuration within 0.05 rad of it is the goal's own B
+    (DecoupledModel), for goals outside the wrist and shoulder thresholds the controller
+    keeps. Within a few mm of the structural shoulder set S = 0 the two q1 branches of
+    ``p5 . n = d4`` meet, and the branch nearest the current q1 may be the other one: the
+    arm never goes there (its 0.045 m barrier), so the goal is ambiguous only for poses it
+    refuses anyway."""
     rng = np.random.default_rng(2)
     dec = models.DecoupledModel(robot)
     ctl = controller.SingularityAwareController(
         robot, 0.002, controller.ControllerConfig(task="decoupled")
     )
     checked = 0
-    for q_goal in rng.uniform(-2.5, 2.5, (50, 6)):
-        if abs(math.sin(q_goal[4])) < 0.05:
+    for q_goal in rng.uniform(-2.5, 2.5, (300, 6)):
+        shoulder = models.singularities.margins(q_goal, robot)["shoulder"]
+        if abs(math.sin(q_goal[4])) < 0.05 or abs(shoulder) < 0.045:
             continue
         T = fk(robot, q_goal)
         q_near = q_goal + rng.uniform(-0.05, 0.05, 6)
@@ -55,7 +51,7 @@ def test_decoupled_goal_is_the_targets_decoupling_point(robot):
         B = ctl.kinematics.decoupling_point(p, R_rows, q_near[0], q_near[4], tuple(state.J[3:, 4]))
         assert np.abs(np.array(B) - dec.wrist_point(q_goal)).max() < 1e-12
         checked += 1
-    assert checked > 40
+    assert checked > 200
 
 
 @ur_robot
