@@ -22,6 +22,7 @@ import struct
 
 import numpy as np
 
+from spherify.models.dh import DHFloatKinematics
 from spherify.models.robots import RobotParams
 
 from .barriers import BarrierSet
@@ -60,7 +61,9 @@ class SingularityAwareController:
     ``robot.family.tasks``). For a 7-joint arm a posture task resolves the redundancy:
     ``posture`` (n,) rad, the rest posture (default: the configuration of the first step
     after :meth:`reset`); ``posture_gain`` (1/s) and ``posture_weight`` (m^2/rad^2, against
-    the TCP task's unit weight) shape its pull. Call :meth:`step` once per period.
+    the TCP task's unit weight) shape its pull. ``calibration``: the arm's calibrated DH
+    table (same joints), used for tracking while the singular sets stay ``robot``'s nominal
+    closed forms. Call :meth:`step` once per period.
     """
 
     def __init__(
@@ -72,6 +75,7 @@ class SingularityAwareController:
         posture=None,
         posture_gain: float = 2.0,
         posture_weight: float = 0.05,
+        calibration: RobotParams | None = None,
     ):
         if not isinstance(robot, RobotParams):
             raise ValueError(f"robot must be a models.RobotParams, got {type(robot).__name__}")
@@ -86,11 +90,12 @@ class SingularityAwareController:
             )
         self.robot, self.dt, self.config, self.n = robot, dt, config, robot.dof
         n = self.n
-        self.kinematics = family.float_kinematics(robot, config.tcp_offset_matrix())
+        self.kinematics = self._tracking_kinematics(robot, calibration, config)
         self.task = make_task(config.task, self.kinematics, config, robot)
         self.bounds = JointBounds(
             robot, dt, math.radians(config.joint_margin_deg), config.speed_scale
         )
+        self._speed_scale = config.speed_scale
         self.barriers = BarrierSet(robot, config.barriers, dt, config.guards_q2_model)
         self.qp = make_backend(config.solver, n, self.barriers.m, config.qpsolvers_solver)
         self.posture_task = None
@@ -127,6 +132,25 @@ class SingularityAwareController:
         )
         self.reset()
 
+    @staticmethod
+    def _tracking_kinematics(robot: RobotParams, calibration, config: ControllerConfig):
+        """The float kinematics the task tracks with: the family's of ``robot``, or of its
+        ``calibration`` (the generic DH chain where the calibrated table has lost the
+        family's structure, for the "tcp" task)."""
+        tcp = config.tcp_offset_matrix()
+        if calibration is None:
+            return robot.family.float_kinematics(robot, tcp)
+        if not isinstance(calibration, RobotParams) or calibration.dof != robot.dof:
+            raise ValueError(f"calibration must be a RobotParams with {robot.dof} joints")
+        try:
+            return calibration.family.float_kinematics(calibration, tcp)
+        except ValueError:
+            if config.task != "tcp":
+                raise ValueError(
+                    "a calibration without the family's structure takes the 'tcp' task only"
+                ) from None
+            return DHFloatKinematics(calibration, tcp)
+
     # -- state ---------------------------------------------------------------------------
     def reset(self, qd0=None) -> None:
         """Forget the previous command; ``qd0`` (rad/s) seeds the acceleration bound."""
@@ -139,6 +163,29 @@ class SingularityAwareController:
         self.barriers.reset()
         if self._smoother is not None:
             self._smoother.reset(self._qd_prev)
+
+    def seed_command(self, qd, q=None) -> None:
+        """Make ``qd`` (n,) rad/s, e.g. what was really sent or measured, the previous
+        command of the acceleration bound (clipped into the speed limits), keeping the
+        barriers' sides (unlike :meth:`reset`); ``q`` (n,) rad re-anchors the integrated
+        command the barriers guard (to the measured angles after a pause)."""
+        qd = self._check_vec(qd, "qd")
+        self._qd_prev = [max(-v, min(v, x)) for x, v in zip(qd, self.bounds.v_max)]
+        if q is not None:
+            self._q_ref = self._check_vec(q, "q")
+        if self._smoother is not None:
+            self._smoother.reset(self._qd_prev)
+
+    def set_speed_scale(self, scale: float) -> None:
+        """Use ``scale`` (0, 1] of the robot's speed limits from the next step on (a UR's
+        speed slider or safety scaling); the acceleration limits stay."""
+        scale = _number(scale, "scale", strict=True)
+        if scale > 1.0:
+            raise ValueError(f"scale must be in (0, 1], got {scale!r}")
+        if scale != self._speed_scale:
+            margin = math.radians(self.config.joint_margin_deg)
+            self.bounds = JointBounds(self.robot, self.dt, margin, scale)
+            self._speed_scale = scale
 
     def set_posture(self, q) -> None:
         """Rest posture (n,) rad of the null-space task from now on (until :meth:`reset`)."""

@@ -54,29 +54,44 @@ into :meth:`request_stop`.
 from __future__ import annotations
 
 import atexit
-import csv
 import dataclasses
-import importlib
-import inspect
-import json
 import math
-import os
 import time
-import types
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from spherify.errors import InvalidArgumentError, MissingExtraError, SpherifyError
+from spherify.errors import InvalidArgumentError
 from spherify.models.dh import DHModel
 from spherify.models.robots import UR10E, RobotParams
-from spherify.models.se3 import rotation_vector
 
 from .config import ControllerConfig
 from .controller import SingularityAwareController
-from .joint_bounds import JointBounds
-from .tasks import make_task
+from .ur_job import (
+    Job,
+    as_pose_matrix,
+    load_poses,
+    matrix_to_pose,
+    pose_difference,
+    pose_to_matrix,
+    wrist_line_job,
+    wrist_line_start,
+)
+from .ur_runtime import (
+    ROBOT_RUNNING,
+    SAFETY_NAMES,
+    SAFETY_OK,
+    STATES,
+    UR_EXTRA,
+    PerfCounterPacer,
+    Period,
+    RunReport,
+    StartupReport,
+    URLoopError,
+    _RTDEPacer,
+    load_rtde,
+    raise_priority,
+    stats_us,
+)
 
 __all__ = [
     "URLoop",
@@ -96,452 +111,7 @@ __all__ = [
     "STATES",
 ]
 
-UR_EXTRA = "pip install 'spherify[ur]'"
 
-#: UR robot modes (RTDE ``robot_mode``) and safety modes (``safety_mode``).
-ROBOT_RUNNING = 7
-SAFETY_OK = (1, 2)  # NORMAL, REDUCED
-SAFETY_NAMES = {
-    1: "NORMAL",
-    2: "REDUCED",
-    3: "PROTECTIVE_STOP",
-    4: "RECOVERY",
-    5: "SAFEGUARD_STOP",
-    6: "SYSTEM_EMERGENCY_STOP",
-    7: "ROBOT_EMERGENCY_STOP",
-    8: "VIOLATION",
-    9: "FAULT",
-    10: "VALIDATE_JOINT_ID",
-    11: "UNDEFINED_SAFETY_MODE",
-    12: "AUTOMATIC_MODE_SAFEGUARD_STOP",
-    13: "SYSTEM_THREE_POSITION_ENABLING_STOP",
-}
-
-#: How a run ends (:attr:`RunReport.state`).
-STATES = {
-    "done": "the job is finished",
-    "stopped": "a stop was requested (SIGINT/SIGTERM or request_stop)",
-    "refused": "a start-up check failed; the arm was not commanded",
-    "protective_stop": "the robot is protective-stopped; a person must unlock it",
-    "emergency_stop": "the robot is emergency-stopped; a person must release it",
-    "safety_mode": "the safety mode left NORMAL/REDUCED",
-    "program_stopped": "the control script stopped (watchdog, a person, a fault)",
-    "connection_lost": "an ur_rtde call raised RuntimeError",
-    "overruns": "too many period overruns in a row",
-    "controller_error": "the controller rejected the measured state",
-}
-
-
-class URLoopError(SpherifyError):
-    """A misuse of :class:`URLoop` (e.g. :meth:`URLoop.run` after :meth:`URLoop.close`)."""
-
-
-# -- ur_rtde -------------------------------------------------------------------------------
-def load_rtde():
-    """The ur_rtde classes as one namespace, or a :class:`MissingExtraError` naming the
-    extra."""
-    try:
-        control = importlib.import_module("rtde_control")
-        receive = importlib.import_module("rtde_receive")
-        dashboard = importlib.import_module("dashboard_client")
-    except ImportError as exc:
-        raise MissingExtraError(f"driving a UR needs ur_rtde: {UR_EXTRA}") from exc
-    return types.SimpleNamespace(
-        RTDEControlInterface=control.RTDEControlInterface,
-        RTDEReceiveInterface=receive.RTDEReceiveInterface,
-        DashboardClient=dashboard.DashboardClient,
-    )
-
-
-def raise_priority(priority: int | None) -> str:
-    """Try ``SCHED_FIFO`` at ``priority`` for this process; what it got, as text."""
-    if priority is None:
-        return "normal (not requested)"
-    if not hasattr(os, "sched_setscheduler"):
-        return "normal (no sched_setscheduler on this system)"
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
-    except (PermissionError, OSError) as exc:
-        return f"normal (SCHED_FIFO {priority} not permitted: {exc.strerror or exc})"
-    return f"SCHED_FIFO {priority}"
-
-
-# -- poses ---------------------------------------------------------------------------------
-def pose_to_matrix(pose) -> np.ndarray:
-    """A UR pose ``[x, y, z, rx, ry, rz]`` (m, rotation vector rad) as a (4, 4) matrix."""
-    p = np.asarray(pose, dtype=float).reshape(-1)
-    if p.shape != (6,) or not np.all(np.isfinite(p)):
-        raise InvalidArgumentError(f"a UR pose is 6 finite numbers, got {pose!r}")
-    T = np.eye(4)
-    T[:3, 3] = p[:3]
-    rv = p[3:]
-    angle = float(np.linalg.norm(rv))
-    if angle > 1e-12:
-        k = rv / angle
-        K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-        T[:3, :3] = np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
-    return T
-
-
-def matrix_to_pose(T) -> list:
-    """A (4, 4) pose as UR's ``[x, y, z, rx, ry, rz]`` (m, rotation vector rad)."""
-    T = np.asarray(T, dtype=float)
-    return [*T[:3, 3].tolist(), *rotation_vector(T[:3, :3].tolist())]
-
-
-def pose_difference(A, B) -> tuple[float, float]:
-    """Distance (mm) and rotation angle (deg) between two (4, 4) poses."""
-    A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
-    dp = 1000.0 * float(np.linalg.norm(A[:3, 3] - B[:3, 3]))
-    rv = rotation_vector((A[:3, :3] @ B[:3, :3].T).tolist())
-    return dp, math.degrees(math.sqrt(sum(v * v for v in rv)))
-
-
-def _as_pose(value, name: str) -> np.ndarray:
-    """A (4, 4) matrix, or a UR pose (6,), as a (4, 4) matrix."""
-    arr = np.asarray(value, dtype=float)
-    if arr.shape == (6,):
-        return pose_to_matrix(arr)
-    if arr.shape == (4, 4) and np.all(np.isfinite(arr)):
-        return arr.copy()
-    raise InvalidArgumentError(f"{name} must be a (4, 4) pose or a UR pose (6,), got {arr.shape}")
-
-
-# -- jobs ----------------------------------------------------------------------------------
-def _quintic(u: float) -> tuple[float, float]:
-    """Rest-to-rest minimum-jerk timing: s(u) and ds/du on u in [0, 1]."""
-    u = min(max(u, 0.0), 1.0)
-    return u**3 * (10.0 - 15.0 * u + 6.0 * u * u), 30.0 * u * u * (1.0 - u) ** 2
-
-
-def _segment_time(A, B, speed: float, angular_speed: float) -> float:
-    """Duration (s) of a rest-to-rest quintic segment peaking at the given speeds."""
-    dp, deg = pose_difference(A, B)
-    return max(0.5, 1.875 * (dp / 1000.0) / speed, 1.875 * math.radians(deg) / angular_speed)
-
-
-class Job:
-    """TCP poses (4, 4, base frame) to visit in turn, straight lines with minimum-jerk
-    timing; ``durations`` (s) per segment (default from ``speed`` m/s and
-    ``angular_speed`` rad/s); ``hold_s``: time held at the end."""
-
-    def __init__(self, poses, durations=None, *, hold_s=0.5, speed=0.1, angular_speed=0.5):
-        self.poses = [_as_pose(p, "pose") for p in poses]
-        if not self.poses:
-            raise InvalidArgumentError("a job needs at least one pose")
-        self.speed, self.angular_speed, self.hold_s = float(speed), float(angular_speed), hold_s
-        if durations is None:
-            durations = [
-                _segment_time(a, b, self.speed, self.angular_speed)
-                for a, b in zip(self.poses, self.poses[1:])
-            ]
-        durations = [float(d) for d in durations]
-        if len(durations) != len(self.poses) - 1 or not all(d > 0 for d in durations):
-            raise InvalidArgumentError("a job needs one positive duration per segment")
-        self.durations = durations
-        self._rel = [
-            np.array(rotation_vector((b[:3, :3] @ a[:3, :3].T).tolist()))
-            for a, b in zip(self.poses, self.poses[1:])
-        ]
-        self._starts = np.concatenate([[0.0], np.cumsum(durations)]).tolist()
-
-    @property
-    def motion_s(self) -> float:
-        return self._starts[-1]
-
-    @property
-    def duration(self) -> float:
-        """Motion plus hold (s)."""
-        return self.motion_s + self.hold_s
-
-    def from_pose(self, start, max_approach_m: float | None = None) -> Job:
-        """This job with a first segment from ``start`` (4, 4) to its first pose."""
-        start = _as_pose(start, "start")
-        approach = _segment_time(start, self.poses[0], self.speed, self.angular_speed)
-        return Job(
-            [start, *self.poses],
-            [approach, *self.durations],
-            hold_s=self.hold_s,
-            speed=self.speed,
-            angular_speed=self.angular_speed,
-        )
-
-    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(pose (4, 4), twist (6,) [m/s; rad/s])`` at ``t`` (s)."""
-        if t >= self.motion_s or len(self.poses) == 1:
-            return self.poses[-1], np.zeros(6)
-        t = max(t, 0.0)
-        i = 0
-        while t >= self._starts[i + 1]:
-            i += 1
-        a, b, T = self.poses[i], self.poses[i + 1], self.durations[i]
-        s, ds = _quintic((t - self._starts[i]) / T)
-        ds /= T
-        rel = self._rel[i]
-        out = np.eye(4)
-        out[:3, 3] = a[:3, 3] + s * (b[:3, 3] - a[:3, 3])
-        out[:3, :3] = pose_to_matrix([0, 0, 0, *(s * rel)])[:3, :3] @ a[:3, :3]
-        twist = np.concatenate([ds * (b[:3, 3] - a[:3, 3]), ds * rel])
-        return out, twist
-
-
-def _wrist_line(robot: RobotParams):
-    """The flange poses a, b of the singular-path suite's wrist line (sim.scenarios.paths):
-    a sideways line, orientation fixed, 1 deg from the pose with q5 = 0 half way."""
-    dh = DHModel(robot)
-    q_mid = np.array([0.0, -1.3, 1.5, -1.8, 0.0, 0.0])
-    T_mid = dh.fk(q_mid)
-    axis = np.cross(T_mid[:3, 2], [0.0, 0.0, 1.0])
-    axis /= np.linalg.norm(axis)
-    T_mid[:3, :3] = pose_to_matrix([0, 0, 0, *(math.radians(1.0) * axis)])[:3, :3] @ T_mid[:3, :3]
-    p = T_mid[:3, 3]
-    phi = math.atan2(p[1], p[0])
-    u = np.array([-math.sin(phi), math.cos(phi), 0.0])
-    half = 0.2 * robot.reach / UR10E.reach
-    a, b = T_mid.copy(), T_mid.copy()
-    a[:3, 3] = p - half * u
-    b[:3, 3] = p + half * u
-    return a, b, q_mid + np.array([-0.2, 0.0, 0.0, 0.0, 0.2, 0.0])
-
-
-def wrist_line_start(robot: RobotParams = UR10E) -> np.ndarray:
-    """The configuration (6,) rad at the start of :func:`wrist_line_job`."""
-    a, _, q_ref = _wrist_line(robot)
-    q = robot.family.ik_nearest(a, robot, q_ref)
-    if q is None:
-        raise InvalidArgumentError(f"the wrist line is out of reach of {robot.name}")
-    return q
-
-
-def wrist_line_job(
-    robot: RobotParams = UR10E, tcp_offset=None, *, duration: float | None = None, line_s=4.0
-) -> Job:
-    """The default job: a 0.4 m (UR10e; scaled by reach) sideways line whose exact tracking
-    passes 1 deg from the wrist singularity (q5 = 0), ``line_s`` s, then 0.5 s held (about
-    5 s). ``duration`` (s): back and forth along the line until then."""
-    a, b, _ = _wrist_line(robot)
-    tcp = np.eye(4) if tcp_offset is None else _as_pose(tcp_offset, "tcp_offset")
-    a, b = a @ tcp, b @ tcp
-    poses = [a, b]
-    if duration is not None:
-        while len(poses) - 1 < max(1, math.ceil((duration - 0.5) / line_s)):
-            poses.append(a if poses[-1] is b else b)
-    return Job(poses, [line_s] * (len(poses) - 1), hold_s=0.5)
-
-
-def load_poses(path, **job_options) -> Job:
-    """A :class:`Job` of the TCP poses in ``path``: JSON (a list of ``[x, y, z, rx, ry, rz]``,
-    or ``{"poses": [...], "durations": [...]}``) or CSV (one UR pose per row, m and
-    rotation vector rad; ``#`` comments and a header row are skipped)."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InvalidArgumentError(f"--poses {path}: {exc.strerror or exc}") from exc
-    durations = None
-    try:
-        if path.suffix.lower() == ".json":
-            data = json.loads(text)
-            if isinstance(data, dict):
-                durations = data.get("durations")
-                data = data["poses"]
-            poses = [pose_to_matrix(p) for p in data]
-        else:
-            rows = [r for r in csv.reader(line for line in text.splitlines() if line.strip())]
-            poses = []
-            for row in rows:
-                if row[0].lstrip().startswith("#"):
-                    continue
-                try:
-                    values = [float(v) for v in row if v.strip()]
-                except ValueError:
-                    if not poses:  # a header row
-                        continue
-                    raise
-                poses.append(pose_to_matrix(values[:6]))
-    except (ValueError, KeyError, TypeError, IndexError) as exc:
-        raise InvalidArgumentError(f"--poses {path}: not a list of UR poses ({exc})") from exc
-    return Job(poses, durations, **job_options)
-
-
-# -- pacing --------------------------------------------------------------------------------
-class PerfCounterPacer:
-    """A deadline-based wait for the dry run (no control interface to pace with)."""
-
-    def __init__(self, dt: float, clock=time.perf_counter, realtime: bool = True):
-        self.dt, self.clock, self.realtime = dt, clock, realtime
-
-    def start(self):
-        return self.clock()
-
-    def wait(self, t_start) -> None:
-        if not self.realtime:
-            return
-        deadline = t_start + self.dt
-        remaining = deadline - self.clock()
-        if remaining > 5e-4:
-            time.sleep(remaining - 4e-4)
-        while self.clock() < deadline:
-            pass
-
-
-class _RTDEPacer:
-    """``initPeriod``/``waitPeriod`` of the control interface."""
-
-    def __init__(self, control):
-        self.control = control
-
-    def start(self):
-        return self.control.initPeriod()
-
-    def wait(self, t_start) -> None:
-        self.control.waitPeriod(t_start)
-
-
-# -- reports -------------------------------------------------------------------------------
-@dataclass
-class StartupReport:
-    """What the start-up checks found: ``ok``, one line per check, the refusals."""
-
-    ok: bool = True
-    lines: list = field(default_factory=list)
-    refusals: list = field(default_factory=list)
-    fk_mm: float = math.nan
-    fk_deg: float = math.nan
-
-    def note(self, text: str) -> None:
-        self.lines.append(text)
-
-    def refuse(self, text: str) -> None:
-        self.ok = False
-        self.refusals.append(text)
-        self.lines.append(f"REFUSED: {text}")
-
-    def format(self) -> str:
-        return "\n".join(self.lines)
-
-
-def _stats_us(values_s) -> dict:
-    if not values_s:
-        return {"p50": math.nan, "p99": math.nan, "max": math.nan}
-    us = np.asarray(values_s) * 1e6
-    return {
-        "p50": float(np.percentile(us, 50)),
-        "p99": float(np.percentile(us, 99)),
-        "max": float(us.max()),
-    }
-
-
-@dataclass
-class RunReport:
-    """The outcome and the real-time report of one :meth:`URLoop.run`."""
-
-    state: str
-    message: str
-    dry_run: bool
-    dt: float
-    periods: int = 0
-    commands_sent: int = 0
-    period_us: dict = field(default_factory=dict)
-    work_us: dict = field(default_factory=dict)
-    step_us: dict = field(default_factory=dict)
-    overruns: int = 0
-    max_overrun_streak: int = 0
-    min_speed_scale: float = 1.0
-    scale_clips: int = 0
-    tracking_rms_mm: float = math.nan
-    tracking_max_mm: float = math.nan
-    priority: str = ""
-    startup: StartupReport | None = None
-
-    @property
-    def ok(self) -> bool:
-        return self.state in ("done", "stopped")
-
-    def format(self) -> str:
-        p, w, s = self.period_us, self.work_us, self.step_us
-        share = s.get("p50", math.nan) / (1e6 * self.dt)
-        share99 = s.get("p99", math.nan) / (1e6 * self.dt)
-        lines = [
-            f"ur loop: {self.state} ({self.message})",
-            f"  {'dry run: ' if self.dry_run else ''}{self.periods} periods of "
-            f"{1e3 * self.dt:.1f} ms, {self.commands_sent} speedJ sent; priority {self.priority}",
-            f"  period us p50 {p.get('p50', math.nan):.0f}  p99 {p.get('p99', math.nan):.0f}  "
-            f"max {p.get('max', math.nan):.0f}; work (read+step+send) p50 "
-            f"{w.get('p50', math.nan):.0f} p99 {w.get('p99', math.nan):.0f} max "
-            f"{w.get('max', math.nan):.0f}",
-            f"  controller step p50 {s.get('p50', math.nan):.0f} us p99 "
-            f"{s.get('p99', math.nan):.0f} us = {100 * share:.1f}% / {100 * share99:.1f}% "
-            f"of the period; overruns {self.overruns} (longest streak "
-            f"{self.max_overrun_streak})",
-            f"  speed scaling min {self.min_speed_scale:.2f} ({self.scale_clips} commands "
-            f"clipped into it); TCP error vs the robot's FK rms {self.tracking_rms_mm:.2f} mm, "
-            f"max {self.tracking_max_mm:.2f} mm",
-        ]
-        return "\n".join(lines)
-
-    def as_dict(self) -> dict:
-        out = dataclasses.asdict(self)
-        out["startup"] = None if self.startup is None else self.startup.lines
-        return out
-
-
-@dataclass
-class Period:
-    """What one period did (the argument of ``on_period``)."""
-
-    k: int
-    job_time: float
-    q: np.ndarray
-    qd_measured: np.ndarray
-    qd_sent: np.ndarray
-    speed_scale: float
-
-
-# -- calibrated kinematics -----------------------------------------------------------------
-class _DHFloatKinematics:
-    """``pose_jacobian`` of any DH table (numpy), for a calibration without UR structure."""
-
-    def __init__(self, robot: RobotParams, tcp):
-        self._dh, self._tcp = DHModel(robot), np.asarray(tcp, dtype=float)
-
-    def pose_jacobian(self, q):
-        T, J = self._dh.fk_and_jacobian(np.asarray(q, dtype=float), self._tcp)
-        return tuple(T[:3, 3].tolist()), tuple(T[:3, :3].ravel().tolist()), J.ravel().tolist()
-
-
-def _use_calibration(ctl: SingularityAwareController, calibration: RobotParams, config) -> None:
-    """Track with ``calibration``'s kinematics; the barriers stay the nominal robot's."""
-    tcp = config.tcp_offset_matrix()
-    try:
-        kin = calibration.family.float_kinematics(calibration, tcp)
-    except ValueError:
-        if config.task != "tcp":
-            raise InvalidArgumentError(
-                "a calibration without UR structure works with the 'tcp' task only"
-            ) from None
-        kin = _DHFloatKinematics(calibration, tcp)
-    ctl.kinematics = kin
-    n_args = len(inspect.signature(make_task).parameters)
-    args = (config.task, kin, config, ctl.robot)[:n_args]
-    ctl.task = make_task(*args)
-
-
-def _seed_command(ctl: SingularityAwareController, qd) -> None:
-    """Make ``qd`` (what was sent) the controller's previous command (its acceleration
-    bound's reference), without forgetting the barriers' sides as ``reset`` would."""
-    qd = [float(v) for v in qd]
-    seed = getattr(ctl, "seed_command", None)
-    if callable(seed):
-        seed(qd)
-        return
-    ctl._qd_prev = qd
-    smoother = getattr(ctl, "_smoother", None)
-    if smoother is not None:
-        smoother.reset(np.array(qd))
-
-
-# -- the loop ------------------------------------------------------------------------------
 class URLoop:
     """The controller driving one UR through ur_rtde (see the module docstring).
 
@@ -596,7 +166,9 @@ class URLoop:
         if not (isinstance(max_overruns, int) and max_overruns >= 1):
             raise InvalidArgumentError(f"max_overruns must be an int >= 1, got {max_overruns!r}")
         self.robot, self.host, self.dry_run, self.dt = robot, str(host), bool(dry_run), float(dt)
-        self.tcp_offset = np.eye(4) if tcp_offset is None else _as_pose(tcp_offset, "tcp_offset")
+        self.tcp_offset = (
+            np.eye(4) if tcp_offset is None else as_pose_matrix(tcp_offset, "tcp_offset")
+        )
         base = ControllerConfig() if config is None else config
         self.config = dataclasses.replace(base, tcp_offset=tuple(map(tuple, self.tcp_offset)))
         self.calibration = calibration
@@ -615,7 +187,6 @@ class URLoop:
         self.controller: SingularityAwareController | None = None
         self.startup: StartupReport | None = None
         self.priority = "normal (not requested)"
-        self._bounds: dict[int, JointBounds] = {}
         self._stop_requested = False
         self._closed = False
         self._stopped_robot = False
@@ -730,20 +301,10 @@ class URLoop:
             rep.note(f"job: {len(job.poses)} poses, approach {dist * 1000:.0f} mm, reachable")
 
     # -- the run -------------------------------------------------------------------------
-    def _bounds_for(self, scale: float) -> JointBounds:
-        """The controller's joint bounds at ``scale`` floored to 1 %."""
-        pct = max(1, min(100, int(math.floor(scale * 100.0 + 1e-9))))
-        bounds = self._bounds.get(pct)
-        if bounds is None:
-            margin = math.radians(self.config.joint_margin_deg)
-            bounds = JointBounds(self.robot, self.dt, margin, pct / 100.0)
-            self._bounds[pct] = bounds
-        return bounds
-
     def _new_controller(self, qd_measured) -> None:
-        ctl = SingularityAwareController(self.robot, self.dt, self.config)
-        if self.calibration is not None:
-            _use_calibration(ctl, self.calibration, self.config)
+        ctl = SingularityAwareController(
+            self.robot, self.dt, self.config, calibration=self.calibration
+        )
         ctl.reset(qd0=np.clip(qd_measured, -np.array(self.robot.qd_max), self.robot.qd_max))
         self.controller = ctl
 
@@ -831,7 +392,8 @@ class URLoop:
                 if clipped:
                     sent = np.zeros(self.robot.dof)
                 else:
-                    ctl.bounds = self._bounds_for(scale)
+                    # the speed box at the scale floored to 1 % (a new box per percent)
+                    ctl.set_speed_scale(max(1, min(100, math.floor(scale * 100.0 + 1e-9))) / 100)
                     sent = ctl.step(q, target, qd_measured=qd_meas, twist=twist * scale)
                     ratio = float(np.max(np.abs(sent) / (scale * qd_max)))
                     if ratio > 1.0:
@@ -839,13 +401,15 @@ class URLoop:
                 timing["step"].append(clock() - t_step)
                 if clipped:
                     rep.scale_clips += 1
-                    _seed_command(ctl, sent)
+                    ctl.seed_command(sent)
                 if c is not None:
                     c.speedJ(sent.tolist(), self.acceleration, dt)
                     c.kickWatchdog()
                     rep.commands_sent += 1
                 else:
                     self.would_send.append(sent.copy())
+                    # the arm does not move: what it would send is always from its state now
+                    ctl.seed_command(qd_meas, q)
                     if k % self.dry_run_log_every == 0:
                         self.log(
                             f"dry run t={tau:.3f} s: would send speedJ("
@@ -876,9 +440,9 @@ class URLoop:
             return "controller_error", str(exc)
 
     def _fill(self, rep: RunReport, timing: dict, errors: list) -> None:
-        rep.period_us = _stats_us(timing["period"])
-        rep.work_us = _stats_us(timing["work"])
-        rep.step_us = _stats_us(timing["step"])
+        rep.period_us = stats_us(timing["period"])
+        rep.work_us = stats_us(timing["work"])
+        rep.step_us = stats_us(timing["step"])
         if errors:
             e = np.asarray(errors)
             rep.tracking_rms_mm = float(np.sqrt(np.mean(e * e)))

@@ -12,7 +12,14 @@ import numpy as np
 
 from .kinematic_model import KinematicModel
 
-__all__ = ["DHModel", "dh_frames", "mdh_frames", "chain_transforms", "geometric_jacobian"]
+__all__ = [
+    "DHFloatKinematics",
+    "DHModel",
+    "dh_frames",
+    "mdh_frames",
+    "chain_transforms",
+    "geometric_jacobian",
+]
 
 
 def dh_frames(q: np.ndarray, d, a, alpha) -> np.ndarray:
@@ -129,3 +136,17 @@ class DHModel(KinematicModel):
         F = self.frames(q)
         T = F[..., -1, :, :] if tcp is None else F[..., -1, :, :] @ tcp
         return T, _axes_jacobian(self.select_axes(F), T[..., :3, 3])
+
+
+class DHFloatKinematics:
+    """``pose_jacobian(q) -> (p, R, J)`` as floats (3, 9 row-major, 6 n row-major) of any DH
+    table with the flange -> TCP offset ``tcp`` (4, 4), through :class:`DHModel` (numpy):
+    the fallback where no family's closed form applies (a calibrated table)."""
+
+    def __init__(self, robot, tcp=None):
+        self._dh = DHModel(robot)
+        self._tcp = np.eye(4) if tcp is None else np.asarray(tcp, dtype=float)
+
+    def pose_jacobian(self, q):
+        T, J = self._dh.fk_and_jacobian(np.asarray(q, dtype=float), self._tcp)
+        return tuple(T[:3, 3].tolist()), tuple(T[:3, :3].ravel().tolist()), J.ravel().tolist()

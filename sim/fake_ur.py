@@ -40,7 +40,7 @@ from collections import Counter
 
 import numpy as np
 
-from spherify.controller.ur_loop import matrix_to_pose, pose_to_matrix, wrist_line_start
+from spherify.controller.ur_job import matrix_to_pose, pose_to_matrix, wrist_line_start
 from spherify.models.dh import DHModel
 from spherify.models.robots import UR10E, RobotParams
 

@@ -330,3 +330,49 @@ def test_a_target_built_directly_is_checked(kwargs, match):
 def test_booleans_and_numbers_are_type_checked_by_name(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+def test_speed_scale_and_seed_command_at_run_time():
+    """set_speed_scale bounds every command by scale * qd_max from the next step on;
+    seed_command makes a sent command the acceleration bound's reference, keeping the
+    barriers' sides."""
+    ctl = controller.SingularityAwareController(UR, DT)
+    q, target = nominal(UR), fk(UR, nominal(UR) + 0.5)
+    for _ in range(200):
+        q = q + ctl.step(q, target) * DT
+    sides = dict(ctl.barriers.sides)
+    ctl.set_speed_scale(0.3)
+    for _ in range(400):
+        qd = ctl.step(q, target)
+        q = q + qd * DT
+    assert np.all(np.abs(qd) <= 0.3 * np.array(UR.qd_max) * (1 + 1e-9))
+    ctl.seed_command(np.zeros(6), q)
+    assert all(ctl.barriers.sides[k] == v for k, v in sides.items())
+    qd = ctl.step(q, target)
+    assert np.all(np.abs(qd) <= np.array(UR.qdd_max) * DT * (1 + 1e-9))
+    for bad in (0.0, 1.5, "0.3", True):
+        with pytest.raises(ValueError, match="scale"):
+            ctl.set_speed_scale(bad)
+
+
+def test_calibrated_tracking_with_nominal_barriers():
+    """With a calibration (a2, a3, d4 off by 3 mm), the TCP converges on the calibrated
+    arm's pose of the target to 0.01 mm; without it, it stays the model difference off."""
+    cal = models.ur_robot(
+        "ur10e_cal",
+        UR.d1,
+        UR.a2 - 0.003,
+        UR.a3 + 0.003,
+        UR.d4 + 0.003,
+        UR.d5,
+        UR.d6,
+        qd_max=UR.qd_max,
+        tau_max=UR.tau_max,
+    )
+    goal = nominal(UR) + np.array([0.3, 0.2, -0.2, 0.2, 0.2, -0.3])
+    target = models.DHModel(cal).fk(goal)
+    for calibration, expected in ((cal, 1e-5), (None, 2e-3)):
+        qs, _, _, ctl = run_open_loop(UR, nominal(UR), target, 3.0, calibration=calibration)
+        err = np.linalg.norm(models.DHModel(cal).fk(qs[-1])[:3, 3] - target[:3, 3])
+        assert (err < expected) if calibration is not None else (err > expected)
+        assert [s.robot if hasattr(s, "robot") else None for s in ctl.barriers.sets][2] is UR

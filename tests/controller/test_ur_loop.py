@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("mujoco")
 
 from spherify import models  # noqa: E402
-from spherify.controller import ur_loop  # noqa: E402
+from spherify.controller import ur_runtime  # noqa: E402
 from spherify.controller.ur_loop import Job, URLoop, wrist_line_job  # noqa: E402
 from spherify.errors import MissingExtraError  # noqa: E402
 from spherify.sim.fake_ur import FakeUR  # noqa: E402
@@ -45,14 +45,14 @@ def speedj_times(fake):
 
 
 def test_missing_extra_names_it(monkeypatch):
-    real = ur_loop.importlib.import_module
+    real = ur_runtime.importlib.import_module
 
     def fail(name):
         if name in ("rtde_control", "rtde_receive", "dashboard_client"):
             raise ImportError(name)
         return real(name)
 
-    monkeypatch.setattr(ur_loop.importlib, "import_module", fail)
+    monkeypatch.setattr(ur_runtime.importlib, "import_module", fail)
     with pytest.raises(MissingExtraError, match=r"spherify\[ur\]"):
         URLoop(ROBOT, "192.0.2.1")  # never reached: the import fails first
 
@@ -83,7 +83,11 @@ def test_dry_run_sends_nothing():
         assert fake.counts[name] == 0
     assert len(loop.would_send) == report.periods > 2000
     assert any("would send speedJ" in line for line in lines)
-    assert np.abs(np.array(loop.would_send)).max() > 0.1  # it did compute commands
+    # The arm does not move, so each period's command is the first step from its state now:
+    # toward the job (nonzero), within one period's acceleration of rest.
+    sent = np.abs(np.array(loop.would_send))
+    assert sent.max() > 0.0
+    assert np.all(sent <= np.array(ROBOT.qdd_max) * loop.dt * (1 + 1e-9))
 
 
 def test_protective_stop_ends_and_never_resumes():

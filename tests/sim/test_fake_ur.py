@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("mujoco")
 
 from spherify import models  # noqa: E402
-from spherify.controller.ur_loop import load_poses, matrix_to_pose, pose_to_matrix  # noqa: E402
+from spherify.controller.ur_job import load_poses, matrix_to_pose, pose_to_matrix  # noqa: E402
 from spherify.sim.cli import main  # noqa: E402
 from spherify.sim.fake_ur import FakeControl, FakeDashboard, FakeReceive, FakeUR  # noqa: E402
 
