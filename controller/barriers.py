@@ -176,106 +176,113 @@ class BarrierSet:
         on, inside, escapes = [], [], []
         if lo is None:
             lo, hi = [-INF] * self.n, [INF] * self.n
-        sides, gain, v_max, bf = self.sides, self.gain, self._v_max, self._brake_fraction
-        n, dt = self.n, self.dt
-        for k, s, m_min, joints, joint, a_fixed in self._spec:
-            name = s.name
-            if joint is not None:  # an angle: gradient +-1 on one joint, |g| = 1
-                m, g_joint = s.angle(q)
-                if m >= m_min or -m >= m_min:
-                    side = sides[name] = 1.0 if m > 0.0 else -1.0
-                else:
-                    inside.append(name)
-                    side = self._side_inside(
-                        name,
-                        m,
-                        m_min,
-                        lambda m=m, g=g_joint, j=joint: (
-                            m + _LOOKAHEAD * (g * float(task_velocity()[j]))
-                        ),
-                    )
-                if q_ref is not None:  # linear in the joint angle (within 90 deg of the set)
-                    m_ref = m + g_joint * (q_ref[joint] - q[joint])
-                    if side * m_ref < side * m:
-                        m = m_ref
-                d = side * m - m_min
-                if d >= 0.0:
-                    rate, brake = gain * d, math.sqrt(2.0 * (bf * a_fixed) * d)
-                    allowed = brake if brake < rate else rate
-                    if allowed >= v_max[joint]:
-                        continue  # no command within the speed limits can reach the bound
-                else:
-                    rate = -gain * d
-                    allowed = -(_ESCAPE if _ESCAPE < rate else rate)
-                r = -side * g_joint
-                row = [0.0] * n
-                row[joint] = r
-                # Relaxed to what the acceleration bound allows from the previous command,
-                # and never below the least the box allows.
-                braked = r * qd_prev[joint] - (_RELAX * a_fixed) * dt
-                box = r * (lo[joint] if r > 0.0 else hi[joint]) + _BOX_SLACK
-                floor = braked if braked > box else box
-                if d < 0.0:
-                    escapes.append((k, floor, allowed))
-                on.append((k, row, floor if floor > allowed else allowed, joint))
-                continue
-            m, g = s.distance_and_gradient(q)
-            gn = 0.0
-            for j in joints:
-                gn += g[j] * g[j]
-            gn = math.sqrt(gn)
-            if gn < 1e-9:
-                continue  # the distance is at an extremum: nothing to guard this step
-
-            if m >= m_min or -m >= m_min:
-                side = sides[name] = 1.0 if m > 0.0 else -1.0
-            else:
-                inside.append(name)
-
-                def ahead(m=m, g=g, joints=joints):
-                    qd_task = task_velocity().tolist()
-                    return m + _LOOKAHEAD * sum(g[j] * qd_task[j] for j in joints)
-
-                side = self._side_inside(name, m, m_min, ahead)
-            q_row = q
-            if q_ref is not None and any(q_ref[j] != q[j] for j in joints):
-                m_ref, g_ref = s.distance_and_gradient(q_ref)
-                gn_ref = math.sqrt(sum(g_ref[j] * g_ref[j] for j in joints))
-                if side * m_ref < side * m and gn_ref >= 1e-9:
-                    m, g, gn, q_row = m_ref, g_ref, gn_ref, q_ref
-            a_g = a_fixed if a_fixed is not None else self._deceleration(g, joints, gn)
-            d = (side * m - m_min) / gn
-            if d >= 0.0:
-                reach = 0.0
-                for j in joints:
-                    reach += abs(g[j]) * v_max[j]
-                a_b, rate = bf * a_g, gain * d
-                if s.has_curvature:
-                    allowed = self._curved(s, q_row, qd_prev, g, side, gn, d, a_b, rate, reach)
-                    if allowed is None:
-                        continue  # no command within the speed limits can reach the bound
-                else:
-                    brake = math.sqrt(2.0 * a_b * d)
-                    allowed = gn * (brake if brake < rate else rate)
-                    if allowed >= reach:
-                        continue
-            else:
-                rate = -gain * d
-                allowed = -gn * (_ESCAPE if _ESCAPE < rate else rate)
-            row = [0.0] * n
-            u = box = 0.0
-            for j in joints:
-                r = row[j] = -side * g[j]
-                u += g[j] * qd_prev[j]
-                box += r * (lo[j] if r > 0.0 else hi[j])
-            braked = -side * u - gn * (_RELAX * a_g) * dt
-            box += _BOX_SLACK * gn
-            floor = braked if braked > box else box
-            if d < 0.0:
-                escapes.append((k, floor, allowed))
-            on.append((k, row, floor if floor > allowed else allowed, None))
+        step = (q, qd_prev, task_velocity, lo, hi, q_ref, inside)
+        for spec in self._spec:
+            row = self._angle_row(spec, *step) if spec[4] is not None else self._row(spec, *step)
+            if row is not None:
+                on.append(row[:4])
+                if row[4] is not None:
+                    escapes.append(row[4])
         self.on, self.escapes = on, escapes
         return Constraint(self.G, self.h, tuple(inside), not self._write(on))
+
+    def _side(self, name, m, m_min, inside, ahead) -> float:
+        """The side (+-1) of the set ``name`` this step (see :meth:`_side_inside`)."""
+        if m >= m_min or -m >= m_min:
+            side = self.sides[name] = 1.0 if m > 0.0 else -1.0
+            return side
+        inside.append(name)
+        return self._side_inside(name, m, m_min, ahead)
+
+    def _angle_row(self, spec, q, qd_prev, task_velocity, lo, hi, q_ref, inside):
+        """The row of an angle set (gradient +-1 on one joint, |g| = 1), as
+        ``(k, row, bound, joint, escape)``, or None where it cannot bind."""
+        k, s, m_min, _, joint, a_fixed = spec
+        m, g_joint = s.angle(q)
+        side = self._side(
+            s.name,
+            m,
+            m_min,
+            inside,
+            lambda: m + _LOOKAHEAD * (g_joint * float(task_velocity()[joint])),
+        )
+        if q_ref is not None:  # linear in the joint angle (within 90 deg of the set)
+            m_ref = m + g_joint * (q_ref[joint] - q[joint])
+            if side * m_ref < side * m:
+                m = m_ref
+        d = side * m - m_min
+        if d >= 0.0:
+            rate, brake = self.gain * d, math.sqrt(2.0 * (self._brake_fraction * a_fixed) * d)
+            allowed = brake if brake < rate else rate
+            if allowed >= self._v_max[joint]:
+                return None  # no command within the speed limits can reach the bound
+        else:
+            rate = -self.gain * d
+            allowed = -(_ESCAPE if _ESCAPE < rate else rate)
+        r = -side * g_joint
+        row = [0.0] * self.n
+        row[joint] = r
+        # Relaxed to what the acceleration bound allows from the previous command, and
+        # never below the least the box allows.
+        braked = r * qd_prev[joint] - (_RELAX * a_fixed) * self.dt
+        box = r * (lo[joint] if r > 0.0 else hi[joint]) + _BOX_SLACK
+        floor = braked if braked > box else box
+        escape = (k, floor, allowed) if d < 0.0 else None
+        return k, row, floor if floor > allowed else allowed, joint, escape
+
+    def _row(self, spec, q, qd_prev, task_velocity, lo, hi, q_ref, inside):
+        """The row of a set with a general gradient, as ``(k, row, bound, None, escape)``,
+        or None where it cannot bind."""
+        k, s, m_min, joints, _, a_fixed = spec
+        m, g = s.distance_and_gradient(q)
+        gn = 0.0
+        for j in joints:
+            gn += g[j] * g[j]
+        gn = math.sqrt(gn)
+        if gn < 1e-9:
+            return None  # the distance is at an extremum: nothing to guard this step
+
+        def ahead():
+            qd_task = task_velocity().tolist()
+            return m + _LOOKAHEAD * sum(g[j] * qd_task[j] for j in joints)
+
+        side = self._side(s.name, m, m_min, inside, ahead)
+        q_row = q
+        if q_ref is not None and any(q_ref[j] != q[j] for j in joints):
+            m_ref, g_ref = s.distance_and_gradient(q_ref)
+            gn_ref = math.sqrt(sum(g_ref[j] * g_ref[j] for j in joints))
+            if side * m_ref < side * m and gn_ref >= 1e-9:
+                m, g, gn, q_row = m_ref, g_ref, gn_ref, q_ref
+        a_g = a_fixed if a_fixed is not None else self._deceleration(g, joints, gn)
+        d = (side * m - m_min) / gn
+        if d >= 0.0:
+            reach = 0.0
+            for j in joints:
+                reach += abs(g[j]) * self._v_max[j]
+            a_b, rate = self._brake_fraction * a_g, self.gain * d
+            if s.has_curvature:
+                allowed = self._curved(s, q_row, qd_prev, g, side, gn, d, a_b, rate, reach)
+                if allowed is None:
+                    return None  # no command within the speed limits can reach the bound
+            else:
+                brake = math.sqrt(2.0 * a_b * d)
+                allowed = gn * (brake if brake < rate else rate)
+                if allowed >= reach:
+                    return None
+        else:
+            rate = -self.gain * d
+            allowed = -gn * (_ESCAPE if _ESCAPE < rate else rate)
+        row = [0.0] * self.n
+        u = box = 0.0
+        for j in joints:
+            r = row[j] = -side * g[j]
+            u += g[j] * qd_prev[j]
+            box += r * (lo[j] if r > 0.0 else hi[j])
+        braked = -side * u - gn * (_RELAX * a_g) * self.dt
+        box += _BOX_SLACK * gn
+        floor = braked if braked > box else box
+        escape = (k, floor, allowed) if d < 0.0 else None
+        return k, row, floor if floor > allowed else allowed, None, escape
 
     def relax_escapes(self, alpha: float) -> bool:
         """Ask the rows inside a threshold for ``alpha`` (0..1) of their way out (0: only not

@@ -353,21 +353,10 @@ class URLoop:
     def _loop(self, job: Job, rep: RunReport, timing: dict, errors: list) -> tuple[str, str]:
         r, c, dt, clock = self.receive, self.control, self.dt, self.clock
         try:
-            q0 = np.array(r.getActualQ(), dtype=float)
-            self._new_controller(np.array(r.getActualQd(), dtype=float))
-            job = job.from_pose(self._kin.fk(q0) @ self.tcp_offset)
-            if c is not None:
-                c.setWatchdog(self.watchdog_hz)
-                pacer = _RTDEPacer(c)
-            elif self._pacer_arg is not None:
-                pacer = self._pacer_arg
-            elif hasattr(self.rtde, "pacer"):
-                pacer = self.rtde.pacer(dt)
-            else:
-                pacer = PerfCounterPacer(dt, clock)
+            job, pacer = self._start(job)
         except RuntimeError as exc:
             return "connection_lost", f"ur_rtde: {exc}"
-        ctl, qd_max = self.controller, np.array(self.robot.qd_max)
+        ctl = self.controller
         tau, streak, k, last_start = 0.0, 0, 0, None
         self._stop_requested = False
         try:
@@ -388,20 +377,8 @@ class URLoop:
                 rep.min_speed_scale = min(rep.min_speed_scale, scale)
                 target, twist = job.sample(tau)
                 t_step = clock()
-                clipped = scale < 0.01
-                if clipped:
-                    sent = np.zeros(self.robot.dof)
-                else:
-                    # the speed box at the scale floored to 1 % (a new box per percent)
-                    ctl.set_speed_scale(max(1, min(100, math.floor(scale * 100.0 + 1e-9))) / 100)
-                    sent = ctl.step(q, target, qd_measured=qd_meas, twist=twist * scale)
-                    ratio = float(np.max(np.abs(sent) / (scale * qd_max)))
-                    if ratio > 1.0:
-                        sent, clipped = sent / ratio, True
+                sent = self._command(q, qd_meas, target, twist, scale, rep)
                 timing["step"].append(clock() - t_step)
-                if clipped:
-                    rep.scale_clips += 1
-                    ctl.seed_command(sent)
                 if c is not None:
                     c.speedJ(sent.tolist(), self.acceleration, dt)
                     c.kickWatchdog()
@@ -438,6 +415,40 @@ class URLoop:
             return "connection_lost", f"ur_rtde: {exc}"
         except ValueError as exc:
             return "controller_error", str(exc)
+
+    def _start(self, job: Job):
+        """A new controller from the measured state, the job from the TCP now, the watchdog
+        set; the job and the period pacer."""
+        r, c = self.receive, self.control
+        q0 = np.array(r.getActualQ(), dtype=float)
+        self._new_controller(np.array(r.getActualQd(), dtype=float))
+        job = job.from_pose(self._kin.fk(q0) @ self.tcp_offset)
+        if c is not None:
+            c.setWatchdog(self.watchdog_hz)
+            return job, _RTDEPacer(c)
+        if self._pacer_arg is not None:
+            return job, self._pacer_arg
+        if hasattr(self.rtde, "pacer"):
+            return job, self.rtde.pacer(self.dt)
+        return job, PerfCounterPacer(self.dt, self.clock)
+
+    def _command(self, q, qd_meas, target, twist, scale: float, rep: RunReport) -> np.ndarray:
+        """The controller's command at the robot's speed ``scale``: its box at the scale
+        floored to 1 % (one box per percent), never above ``scale * qd_max`` (then the sent
+        command seeds the controller), zero below 1 %."""
+        ctl = self.controller
+        if scale < 0.01:
+            sent = np.zeros(self.robot.dof)
+        else:
+            ctl.set_speed_scale(max(1, min(100, math.floor(scale * 100.0 + 1e-9))) / 100)
+            sent = ctl.step(q, target, qd_measured=qd_meas, twist=twist * scale)
+            ratio = float(np.max(np.abs(sent) / (scale * np.array(self.robot.qd_max))))
+            if ratio <= 1.0:
+                return sent
+            sent = sent / ratio
+        rep.scale_clips += 1
+        ctl.seed_command(sent)
+        return sent
 
     def _fill(self, rep: RunReport, timing: dict, errors: list) -> None:
         rep.period_us = stats_us(timing["period"])
