@@ -36,7 +36,8 @@ from .tasks import PostureTask, make_task
 
 __all__ = ["SingularityAwareController"]
 
-_Q_TOL = 1e-6  # rad: measured q may sit this far outside the limits before it is an error
+_Q_TOL = 1e-6  # rad: q may sit this far outside the limits as it is
+_Q_CLIP = 0.02  # rad: a measured q this far outside the limits is clipped, farther an error
 _BOX_TOL = 1e-6  # rad/s: the solvers' primal tolerance, accepted on the box before clipping
 _ROW_TOL = 1e-6  # rad/s (the rows are scaled as joint-space speeds times |grad|)
 # The codes as module constants: an Enum member lookup costs more than a global's.
@@ -222,8 +223,10 @@ class SingularityAwareController:
             raise ValueError(f"{name} must be finite (no NaN or inf), got {arr}")
         return values
 
-    def _check_q(self, q, name: str = "q") -> list:
-        """``q`` as n floats inside the joint limits (to 1e-6 rad), or a ValueError."""
+    def _check_q(self, q, name: str = "q", clip: bool = False) -> list:
+        """``q`` as n floats inside the joint limits (to 1e-6 rad), or a ValueError. With
+        ``clip`` (a measurement), angles up to ``_Q_CLIP`` outside the limits (noise, a
+        joint's overshoot) are clipped into them (event "q_outside_limits")."""
         try:
             arr = np.asarray(q, dtype=float)
         except (TypeError, ValueError):
@@ -236,6 +239,10 @@ class SingularityAwareController:
             else:
                 return values  # inside the limits, so finite
         values = self._check_vec(q, name)  # the shape and finiteness errors come first
+        lo, hi = self.robot.q_min, self.robot.q_max
+        if clip and all(a - _Q_CLIP <= x <= b + _Q_CLIP for x, a, b in zip(values, lo, hi)):
+            self._events.append("q_outside_limits")
+            return [min(max(x, a), b) for x, a, b in zip(values, lo, hi)]
         raise ValueError(
             f"{name} is outside the joint limits of {self.robot.name}: "
             f"{np.round(np.array(values), 6).tolist()}"
@@ -271,8 +278,8 @@ class SingularityAwareController:
         QP with the ways out of the thresholds relaxed, the least-speed command that keeps
         every row, and the previous command scaled down within the box.
         """
-        q = self._check_q(q)
         self._events = []
+        q = self._check_q(q, clip=True)
         self._seed(qd_measured)
         if self.posture is None and self.posture_task is not None:
             self.posture = q

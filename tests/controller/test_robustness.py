@@ -376,3 +376,16 @@ def test_calibrated_tracking_with_nominal_barriers():
         err = np.linalg.norm(models.DHModel(cal).fk(qs[-1])[:3, 3] - target[:3, 3])
         assert (err < expected) if calibration is not None else (err > expected)
         assert [s.robot if hasattr(s, "robot") else None for s in ctl.barriers.sets][2] is UR
+
+
+def test_a_measured_angle_just_outside_a_limit_is_clipped_not_an_error():
+    """Noise can put a measured angle past a joint limit: up to 0.02 rad it is clipped (the
+    step goes on, with an event); farther it is an error naming q."""
+    ctl = controller.SingularityAwareController(UR, DT)
+    q = nominal(UR).copy()
+    q[5] = UR.q_min[5] - 3e-4
+    qd = ctl.step(q, fk(UR, nominal(UR)))
+    assert np.isfinite(qd).all() and "q_outside_limits" in ctl.status.events
+    q[5] = UR.q_min[5] - 0.1
+    with pytest.raises(ValueError, match="q is outside the joint limits"):
+        ctl.step(q, fk(UR, nominal(UR)))
