@@ -160,6 +160,7 @@ class SingularityAwareController:
         self._stopping = False
         self._info = None
         self._q_ref = None
+        self.task.unwinding = False
         self.posture = self._posture_fixed
         self.barriers.reset()
         if self._smoother is not None:

@@ -61,29 +61,33 @@ class TcpTask:
         return self._twist(d, self.unwind(e, angle, q, J), tw), J, errors
 
     def unwind(self, e: tuple, angle: float, q: list, J: list) -> tuple:
-        """The rotation error to close (rad): ``e``, the shortest rotation, unless it is
-        mostly about the last joint's axis and would turn that joint past its limit while
-        the other way round (``angle - 2 pi``) stays within it: then the long way, so a
-        wound tool joint (a UR's q6 near 2 pi) unwinds instead of stalling at its limit.
-        The choice is continuous: past half a turn the shortest rotation is the same way."""
-        self.unwinding = False
+        """The rotation error to close (rad): ``e``, the shortest rotation, unless it would
+        turn the last joint past its limit while a full turn the other way round about that
+        joint's axis ``z_n`` stays within it: then ``e -+ 2 pi z_n``, so a wound tool joint
+        (a UR's q6 near 2 pi) unwinds instead of stalling at its limit. The long way starts only for an error
+        mostly about the last joint's axis, and holds while the short way stays blocked
+        (past half a turn the shortest rotation is the same way round and takes over)."""
         if angle < 1e-6:
+            self.unwinding = False
             return e
         n = self.n
         k = (e[0] / angle, e[1] / angle, e[2] / angle)
         c = k[0] * J[4 * n - 1] + k[1] * J[5 * n - 1] + k[2] * J[6 * n - 1]  # k . z_n
-        if -0.9 < c < 0.9:
-            return e
         lo, hi = self._last_range
         short = q[n - 1] + angle * c
-        if lo <= short <= hi:
-            return e
-        long = q[n - 1] + (angle - 2.0 * math.pi) * c
-        if not lo <= long <= hi:
+        long = short - (2.0 * math.pi if c > 0.0 else -2.0 * math.pi)
+        if lo <= short <= hi or not lo <= long <= hi or (not self.unwinding and -0.9 < c < 0.9):
+            self.unwinding = False
             return e
         self.unwinding = True
-        s = (angle - 2.0 * math.pi) / angle
-        return (e[0] * s, e[1] * s, e[2] * s)
+        # The other way round about the last joint's axis: a full turn about z_n taken off,
+        # which that joint alone can make; the rest of the error is kept.
+        turn = 2.0 * math.pi if c > 0.0 else -2.0 * math.pi
+        return (
+            e[0] - turn * J[4 * n - 1],
+            e[1] - turn * J[5 * n - 1],
+            e[2] - turn * J[6 * n - 1],
+        )
 
     def _twist(self, d, e, tw) -> tuple:
         """``-v_des`` (6 floats) from the position error ``d`` (m), rotation error ``e``
