@@ -64,9 +64,10 @@ class TcpTask:
         """The rotation error to close (rad): ``e``, the shortest rotation, unless it would
         turn the last joint past its limit while a full turn the other way round about that
         joint's axis ``z_n`` stays within it: then ``e -+ 2 pi z_n``, so a wound tool joint
-        (a UR's q6 near 2 pi) unwinds instead of stalling at its limit. The long way starts only for an error
-        mostly about the last joint's axis, and holds while the short way stays blocked
-        (past half a turn the shortest rotation is the same way round and takes over)."""
+        (a UR's q6 near 2 pi) unwinds instead of stalling at its limit. The other way
+        starts only for an error mostly about the last joint's axis, and holds while the
+        short way stays blocked (past half a turn the shortest rotation is the same way
+        round and takes over)."""
         if angle < 1e-6:
             self.unwinding = False
             return e
