@@ -1,14 +1,27 @@
-"""spherify.sim: MuJoCo plant, scenarios, baselines, metrics, plots and the CLI."""
+"""spherify.sim: MuJoCo plant, scenarios, baselines, metrics, plots and the CLI.
 
+Needs the ``[sim]`` extra; ``spherify.sim.cli`` itself does not, so the ``spherify`` command
+still runs the commands that need no simulator (``spherify ur --host``) and says in one line
+which extra the others need. ``Plant``, ``StepInfo`` and ``render`` are imported on first use
+(``render`` first: it checks ``MUJOCO_GL`` before anything imports MuJoCo).
+"""
+
+import importlib
 import importlib.util
 
 from spherify.errors import MissingExtraError
 
-if importlib.util.find_spec("mujoco") is None:
-    raise MissingExtraError("spherify.sim needs MuJoCo: pip install 'spherify[sim]'")
-
-# render first: it checks MUJOCO_GL before anything imports MuJoCo (see sim.render).
-from . import render
-from .plant import Plant, StepInfo
-
 __all__ = ["Plant", "StepInfo", "render"]
+
+_NEEDS = "spherify.sim needs MuJoCo: pip install 'spherify[sim]'"
+
+
+def __getattr__(name: str):
+    if name not in __all__:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    if importlib.util.find_spec("mujoco") is None:
+        raise MissingExtraError(_NEEDS)
+    render = importlib.import_module(f"{__name__}.render")
+    if name == "render":
+        return render
+    return getattr(importlib.import_module(f"{__name__}.plant"), name)

@@ -11,6 +11,8 @@ import argparse
 import importlib
 import sys
 
+from spherify.errors import CliError, MissingExtraError
+
 __all__ = ["main", "CliError"]
 
 #: subcommand name -> module implementing it
@@ -21,12 +23,8 @@ COMMANDS = {
     "bench-models": "spherify.sim.commands.bench_models",
     "paths": "spherify.sim.commands.paths",
     "pick-place": "spherify.sim.commands.pick_place",
-    "ur": "spherify.sim.commands.ur",
+    "ur": "spherify.controller.ur_command",
 }
-
-
-class CliError(Exception):
-    """A mistake in the command line: printed as one line, exit status 2."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -44,11 +42,29 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name, module_name in COMMANDS.items():
-        module = importlib.import_module(module_name)
+        try:
+            module = importlib.import_module(module_name)
+        except (MissingExtraError, ModuleNotFoundError) as exc:
+            if isinstance(exc, ModuleNotFoundError) and exc.name not in _SIM_PACKAGES:
+                raise
+            p = sub.add_parser(name, help=f"(needs the [sim] extra) {name}", add_help=False)
+            p.add_argument("rest", nargs=argparse.REMAINDER)
+            p.set_defaults(_run=_needs_sim)
+            continue
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(p)
         p.set_defaults(_run=module.run)
     return parser
+
+
+#: The packages of the [sim] extra: a command that needs one is listed but says so.
+_SIM_PACKAGES = {"mujoco", "matplotlib", "PIL", "tqdm", "scipy", "mink"}
+
+
+def _needs_sim(args) -> int:
+    raise MissingExtraError(
+        f"spherify {args.command} needs the simulator: pip install 'spherify[sim]'"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args._run(args) or 0)
-    except (CliError, ValueError) as exc:
+    except (CliError, ValueError, MissingExtraError) as exc:
         print(f"spherify {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

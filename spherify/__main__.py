@@ -1,7 +1,7 @@
 """``spherify`` / ``python -m spherify``: the command line of :mod:`spherify.sim.cli`.
 
-Kept outside ``spherify.sim`` so that an install without the ``[sim]`` extra says in one
-line what to install instead of a traceback.
+Without the ``[sim]`` extra the commands that need the simulator say in one line which
+extra to install; ``spherify ur --host`` needs only ``[ur]``.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ Inside the control loop nothing raises: a step reports its outcome in
 
 from __future__ import annotations
 
-__all__ = ["SpherifyError", "InvalidArgumentError", "MissingExtraError"]
+__all__ = ["SpherifyError", "InvalidArgumentError", "MissingExtraError", "CliError"]
 
 
 class SpherifyError(Exception):
@@ -21,3 +21,7 @@ class InvalidArgumentError(SpherifyError, ValueError):
 
 class MissingExtraError(SpherifyError, ImportError):
     """A feature needs an optional dependency: the message names the extra to install."""
+
+
+class CliError(SpherifyError):
+    """A mistake in the command line: printed as one line, exit status 2."""

@@ -26,9 +26,8 @@ from spherify.controller.ur_loop import (
     pose_to_matrix,
     wrist_line_job,
 )
-from spherify.errors import MissingExtraError
+from spherify.errors import CliError, MissingExtraError
 from spherify.models.robots import ROBOTS, UR10E
-from spherify.sim.cli import CliError
 
 HELP = "drive a UR with the controller through ur_rtde (--host) or the fake robot (--fake)"
 
