@@ -51,6 +51,7 @@ __all__ = ["BarrierSet", "Constraint", "threshold"]
 _ESCAPE = 0.2  # rad/s: joint-space speed of the way out of a threshold
 _LOOKAHEAD = 0.2  # s: horizon of the task motion that picks a side from inside a threshold
 _RELAX = 0.95  # share of the box's deceleration a relaxed row asks for
+_LINEAR_LEAD = 1e-3  # rad: a lead of the integrated command below this is taken to first order
 _BOX_SLACK = 1e-6  # rad/s (times |grad|): a relaxed row's room above its least value in the box
 
 
@@ -248,11 +249,17 @@ class BarrierSet:
 
         side = self._side(s.name, m, m_min, inside, ahead)
         q_row = q
-        if q_ref is not None and any(q_ref[j] != q[j] for j in joints):
-            m_ref, g_ref = s.distance_and_gradient(q_ref)
-            gn_ref = math.sqrt(sum(g_ref[j] * g_ref[j] for j in joints))
-            if side * m_ref < side * m and gn_ref >= 1e-9:
-                m, g, gn, q_row = m_ref, g_ref, gn_ref, q_ref
+        if q_ref is not None:
+            lead = max(abs(q_ref[j] - q[j]) for j in joints)
+            if lead < _LINEAR_LEAD:  # to first order (error below |Hess m| lead^2 / 2)
+                m_ref = m + sum(g[j] * (q_ref[j] - q[j]) for j in joints)
+                if side * m_ref < side * m:
+                    m = m_ref
+            else:
+                m_ref, g_ref = s.distance_and_gradient(q_ref)
+                gn_ref = math.sqrt(sum(g_ref[j] * g_ref[j] for j in joints))
+                if side * m_ref < side * m and gn_ref >= 1e-9:
+                    m, g, gn, q_row = m_ref, g_ref, gn_ref, q_ref
         a_g = a_fixed if a_fixed is not None else self._deceleration(g, joints, gn)
         d = (side * m - m_min) / gn
         if d >= 0.0:
