@@ -287,7 +287,7 @@ class SingularityAwareController:
         goal = None if self._stopping else parse_target(target, twist)
         qd_prev = self._qd_prev
         q_ref = self._lead(q)
-        lo, hi = self.bounds.compute(q, qd_prev)
+        lo, hi = self.bounds.compute(q, qd_prev, q_ref)
 
         if goal is None:
             qd = [min(max(0.0, a), b) for a, b in zip(lo, hi)]

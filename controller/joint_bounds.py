@@ -51,13 +51,20 @@ class JointBounds:
         self.far = float((v_max**2 / two_a).max()) + float(v_max.max()) * dt
         self._last = (*self._no_limit, (0.0,) * n)
 
-    def compute(self, q: list, qd_prev: list) -> tuple[list, list]:
+    def compute(self, q: list, qd_prev: list, q_ref: list | None = None) -> tuple[list, list]:
         """``(lo, hi)``: n floats each (rad/s) for the next command, from ``q`` (n floats,
-        rad) and the previous command ``qd_prev`` (n floats, rad/s)."""
+        rad) and the previous command ``qd_prev`` (n floats, rad/s). ``q_ref`` (n floats,
+        rad): the integrated command, where a lagging plant is going; each limit is then
+        guarded on whichever of ``q`` and ``q_ref`` is nearer it."""
+        if q_ref is None:
+            q_dn = q_up = q
+        else:
+            q_dn = [x if x < r else r for x, r in zip(q, q_ref)]
+            q_up = [x if x > r else r for x, r in zip(q, q_ref)]
         lo, hi = [], []
         consistent, near = True, False
-        span = zip(q, qd_prev, self.a_dt, self.v_max, self._free_lo, self._free_hi)
-        for x, p, a, v, free_lo, free_hi in span:
+        span = zip(q_dn, q_up, qd_prev, self.a_dt, self.v_max, self._free_lo, self._free_hi)
+        for x_dn, x_up, p, a, v, free_lo, free_hi in span:
             t, u = p - a, p + a  # the acceleration bound, cut to the speed limit
             t = t if t > -v else -v
             u = u if u < v else v
@@ -65,7 +72,7 @@ class JointBounds:
             hi.append(u)
             if t > u:  # the previous command is beyond the speed limit
                 consistent = False
-            if not free_lo < x < free_hi:
+            if not (free_lo < x_dn and x_up < free_hi):
                 near = True
         if consistent and not near:
             self._last = (*self._no_limit, qd_prev)
@@ -74,19 +81,19 @@ class JointBounds:
             # Where lo > hi, every joint gets the position bound unless all are far from
             # their limits.
             far = self.far
-            span = zip(q, self.q_lo, self.q_hi)
-            if all(b - x > far and x - a > far for x, a, b in span):
+            span = zip(q_dn, q_up, self.q_lo, self.q_hi)
+            if all(b - x_up > far and x_dn - a > far for x_dn, x_up, a, b in span):
                 self._last = (*self._no_limit, qd_prev)
                 return lo, hi
         pos_lo = pos_hi = None
         sqrt, inv_dt = math.sqrt, self.inv_dt
-        for i, (a, x, b) in enumerate(zip(self._free_lo, q, self._free_hi)):
-            if consistent and a < x < b:
+        for i, (a, x_dn, x_up, b) in enumerate(zip(self._free_lo, q_dn, q_up, self._free_hi)):
+            if consistent and a < x_dn and x_up < b:
                 continue  # out of braking reach of both limits: the bound cannot bind
             if pos_lo is None:
                 pos_lo, pos_hi = [-math.inf] * self.n, [math.inf] * self.n
             # min(sqrt(2 a_p max(D, 0)), D / dt) toward each limit.
-            up, down, two_a = self.q_hi[i] - x, x - self.q_lo[i], self.two_a[i]
+            up, down, two_a = self.q_hi[i] - x_up, x_dn - self.q_lo[i], self.two_a[i]
             brake, step = sqrt(two_a * (0.0 if 0.0 > up else up)), up * inv_dt
             p_hi = pos_hi[i] = step if step < brake else brake
             brake, step = sqrt(two_a * (0.0 if 0.0 > down else down)), down * inv_dt

@@ -389,3 +389,18 @@ def test_a_measured_angle_just_outside_a_limit_is_clipped_not_an_error():
     q[5] = UR.q_min[5] - 0.1
     with pytest.raises(ValueError, match="q is outside the joint limits"):
         ctl.step(q, fk(UR, nominal(UR)))
+
+
+def test_the_integrated_command_never_crosses_a_joint_limit():
+    """A plant that lags far behind (its measurement frozen 0.2 rad short of the base's
+    +2 pi limit) with the target past the limit: where a position servo is going, the
+    integrated command, stays within the limit (the position bound guards it too)."""
+    q = nominal(UR).copy()
+    q[0] = UR.q_max[0] - 0.2
+    goal = q.copy()
+    goal[0] += 1.0
+    ctl = controller.SingularityAwareController(UR, DT)
+    q_cmd = q.copy()
+    for _ in range(1500):
+        q_cmd += ctl.step(q, fk(UR, goal)) * DT
+        assert q_cmd[0] <= UR.q_max[0] + 1e-9
