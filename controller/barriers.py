@@ -177,9 +177,12 @@ class BarrierSet:
         on, inside, escapes = [], [], []
         if lo is None:
             lo, hi = [-INF] * self.n, [INF] * self.n
-        step = (q, qd_prev, task_velocity, lo, hi, q_ref, inside)
+        angle_row, general_row = self._angle_row, self._row
         for spec in self._spec:
-            row = self._angle_row(spec, *step) if spec[4] is not None else self._row(spec, *step)
+            if spec[4] is not None:
+                row = angle_row(spec, q, qd_prev, task_velocity, lo, hi, q_ref, inside)
+            else:
+                row = general_row(spec, q, qd_prev, task_velocity, lo, hi, q_ref, inside)
             if row is not None:
                 on.append(row[:4])
                 if row[4] is not None:
@@ -199,14 +202,20 @@ class BarrierSet:
         """The row of an angle set (gradient +-1 on one joint, |g| = 1), as
         ``(k, row, bound, joint, escape)``, or None where it cannot bind."""
         k, s, m_min, _, joint, a_fixed = spec
-        m, g_joint = s.angle(q)
-        side = self._side(
-            s.name,
-            m,
-            m_min,
-            inside,
-            lambda: m + _LOOKAHEAD * (g_joint * float(task_velocity()[joint])),
-        )
+        x = q[joint] - s.offset  # s.angle(q), inline on the hot path
+        sx = math.sin(x)
+        m = math.asin(sx if -1.0 < sx < 1.0 else (1.0 if sx >= 1.0 else -1.0))
+        g_joint = 1.0 if math.cos(x) >= 0.0 else -1.0
+        if m >= m_min or -m >= m_min:
+            side = self.sides[s.name] = 1.0 if m > 0.0 else -1.0
+        else:
+            side = self._side(
+                s.name,
+                m,
+                m_min,
+                inside,
+                lambda: m + _LOOKAHEAD * (g_joint * float(task_velocity()[joint])),
+            )
         if q_ref is not None:  # linear in the joint angle (within 90 deg of the set)
             m_ref = m + g_joint * (q_ref[joint] - q[joint])
             if side * m_ref < side * m:
@@ -243,18 +252,27 @@ class BarrierSet:
         if gn < 1e-9:
             return None  # the distance is at an extremum: nothing to guard this step
 
-        def ahead():
-            qd_task = task_velocity().tolist()
-            return m + _LOOKAHEAD * sum(g[j] * qd_task[j] for j in joints)
+        if m >= m_min or -m >= m_min:
+            side = self.sides[s.name] = 1.0 if m > 0.0 else -1.0
+        else:
 
-        side = self._side(s.name, m, m_min, inside, ahead)
+            def ahead():
+                qd_task = task_velocity().tolist()
+                return m + _LOOKAHEAD * sum(g[j] * qd_task[j] for j in joints)
+
+            side = self._side(s.name, m, m_min, inside, ahead)
         q_row = q
         if q_ref is not None:
-            lead = max(abs(q_ref[j] - q[j]) for j in joints)
+            lead = change = 0.0
+            for j in joints:
+                x = q_ref[j] - q[j]
+                change += g[j] * x
+                ax = x if x > 0.0 else -x
+                if ax > lead:
+                    lead = ax
             if lead < _LINEAR_LEAD:  # to first order (error below |Hess m| lead^2 / 2)
-                m_ref = m + sum(g[j] * (q_ref[j] - q[j]) for j in joints)
-                if side * m_ref < side * m:
-                    m = m_ref
+                if side * change < 0.0:
+                    m += change
             else:
                 m_ref, g_ref = s.distance_and_gradient(q_ref)
                 gn_ref = math.sqrt(sum(g_ref[j] * g_ref[j] for j in joints))

@@ -56,15 +56,11 @@ class JointBounds:
         rad) and the previous command ``qd_prev`` (n floats, rad/s). ``q_ref`` (n floats,
         rad): the integrated command, where a lagging plant is going; each limit is then
         guarded on whichever of ``q`` and ``q_ref`` is nearer it."""
-        if q_ref is None:
-            q_dn = q_up = q
-        else:
-            q_dn = [x if x < r else r for x, r in zip(q, q_ref)]
-            q_up = [x if x > r else r for x, r in zip(q, q_ref)]
+        ref = q if q_ref is None else q_ref
         lo, hi = [], []
         consistent, near = True, False
-        span = zip(q_dn, q_up, qd_prev, self.a_dt, self.v_max, self._free_lo, self._free_hi)
-        for x_dn, x_up, p, a, v, free_lo, free_hi in span:
+        span = zip(q, ref, qd_prev, self.a_dt, self.v_max, self._free_lo, self._free_hi)
+        for x, r, p, a, v, free_lo, free_hi in span:
             t, u = p - a, p + a  # the acceleration bound, cut to the speed limit
             t = t if t > -v else -v
             u = u if u < v else v
@@ -72,11 +68,13 @@ class JointBounds:
             hi.append(u)
             if t > u:  # the previous command is beyond the speed limit
                 consistent = False
-            if not (free_lo < x_dn and x_up < free_hi):
+            if not (free_lo < x < free_hi and free_lo < r < free_hi):
                 near = True
         if consistent and not near:
             self._last = (*self._no_limit, qd_prev)
             return lo, hi
+        q_dn = [x if x < r else r for x, r in zip(q, ref)]
+        q_up = [x if x > r else r for x, r in zip(q, ref)]
         if not consistent:
             # Where lo > hi, every joint gets the position bound unless all are far from
             # their limits.

@@ -68,13 +68,13 @@ class TcpTask:
         starts only for an error mostly about the last joint's axis, and holds while the
         short way stays blocked (past half a turn the shortest rotation is the same way
         round and takes over)."""
-        if angle < 1e-6:
-            self.unwinding = False
-            return e
         n = self.n
+        lo, hi = self._last_range
+        if angle < 1e-6 or (lo + angle <= q[n - 1] <= hi - angle and not self.unwinding):
+            self.unwinding = False  # the joint cannot reach a limit by turning this far
+            return e
         k = (e[0] / angle, e[1] / angle, e[2] / angle)
         c = k[0] * J[4 * n - 1] + k[1] * J[5 * n - 1] + k[2] * J[6 * n - 1]  # k . z_n
-        lo, hi = self._last_range
         short = q[n - 1] + angle * c
         long = short - (2.0 * math.pi if c > 0.0 else -2.0 * math.pi)
         if lo <= short <= hi or not lo <= long <= hi or (not self.unwinding and -0.9 < c < 0.9):
