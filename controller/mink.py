@@ -7,13 +7,14 @@ A mink user adds singularity avoidance with one more limit::
     v = mink.solve_ik(configuration, tasks, dt, "daqp", limits=limits)
 
 ``SingularityLimit(model, models.PANDA)`` guards the 7-DoF Panda's decoupled sets the same
-way (the rows of :class:`controller.ArmBarrierSet`; joints ``joint1`` .. ``joint7``).
+way (its family's singular sets; joints ``joint1`` .. ``joint7``).
 
 Each limit returns ``mink.Constraint(G, h)`` on the displacement ``dq = v dt`` (mink's
 convention), built from the same rows as :class:`controller.BarrierSet` (braking curve plus
 discrete-time barrier, see :mod:`controller.barriers`). mink has no previous command, so
 the rows are not relaxed to an acceleration bound here; combine them with mink's own
-velocity limit. This module imports mink (and so MuJoCo); ``import controller`` does not.
+velocity limit. This module imports mink (and so MuJoCo; the ``[mink]`` extra);
+``import spherify.controller`` does not.
 """
 
 from __future__ import annotations
