@@ -134,22 +134,6 @@ class BarrierSet:
             gq += x * x
         return math.sqrt(gq) / gn
 
-    def _side_inside(self, name: str, m: float, m_min: float, ahead) -> float:
-        """The side (+-1) of the set ``name`` for a state inside its threshold (distance
-        ``m``, threshold ``m_min``): the side already held, else the side the state is on,
-        unless it is within a quarter of the threshold of the set, where ``ahead()`` (the
-        distance the unconstrained task motion leads to within 0.2 s) decides. A restart
-        next to a barrier so stays on its side: no side is ever chosen across the set."""
-        side = self.sides.get(name)
-        if side is None:
-            if m >= 0.25 * m_min or -m >= 0.25 * m_min:
-                x = m
-            else:
-                x = ahead()
-                x = x if x != 0.0 else m
-            side = self.sides[name] = 1.0 if x >= 0.0 else -1.0
-        return side
-
     def rows(
         self,
         q: list,
@@ -190,32 +174,41 @@ class BarrierSet:
         self.on, self.escapes = on, escapes
         return Constraint(self.G, self.h, tuple(inside), not self._write(on))
 
-    def _side(self, name, m, m_min, inside, ahead) -> float:
-        """The side (+-1) of the set ``name`` this step (see :meth:`_side_inside`)."""
+    def _side(self, name: str, m: float, m_min: float, inside: list, ahead) -> float:
+        """The side (+-1) of the set ``name`` this step, from the distance ``m`` (the
+        measured state's) and the threshold ``m_min``: the sign of ``m`` outside the
+        threshold; inside it (``name`` goes into ``inside``), the side already held, else
+        the side the state is on, unless it is within a quarter of the threshold of the set,
+        where ``ahead()`` (the distance the unconstrained task motion leads to within 0.2 s)
+        decides. A restart next to a barrier so stays on its side: no side is ever chosen
+        across the set."""
+        sides = self.sides
         if m >= m_min or -m >= m_min:
-            side = self.sides[name] = 1.0 if m > 0.0 else -1.0
+            side = sides[name] = 1.0 if m > 0.0 else -1.0
             return side
         inside.append(name)
-        return self._side_inside(name, m, m_min, ahead)
+        side = sides.get(name)
+        if side is None:
+            if m >= 0.25 * m_min or -m >= 0.25 * m_min:
+                x = m
+            else:
+                x = ahead()
+                x = x if x != 0.0 else m
+            side = sides[name] = 1.0 if x >= 0.0 else -1.0
+        return side
 
     def _angle_row(self, spec, q, qd_prev, task_velocity, lo, hi, q_ref, inside):
         """The row of an angle set (gradient +-1 on one joint, |g| = 1), as
         ``(k, row, bound, joint, escape)``, or None where it cannot bind."""
         k, s, m_min, _, joint, a_fixed = spec
-        x = q[joint] - s.offset  # s.angle(q), inline on the hot path
-        sx = math.sin(x)
-        m = math.asin(sx if -1.0 < sx < 1.0 else (1.0 if sx >= 1.0 else -1.0))
-        g_joint = 1.0 if math.cos(x) >= 0.0 else -1.0
-        if m >= m_min or -m >= m_min:
-            side = self.sides[s.name] = 1.0 if m > 0.0 else -1.0
-        else:
-            side = self._side(
-                s.name,
-                m,
-                m_min,
-                inside,
-                lambda: m + _LOOKAHEAD * (g_joint * float(task_velocity()[joint])),
-            )
+        m, g_joint = s.angle(q)
+        side = self._side(
+            s.name,
+            m,
+            m_min,
+            inside,
+            lambda: m + _LOOKAHEAD * (g_joint * float(task_velocity()[joint])),
+        )
         if q_ref is not None:  # linear in the joint angle (within 90 deg of the set)
             m_ref = m + g_joint * (q_ref[joint] - q[joint])
             if side * m_ref < side * m:
@@ -252,15 +245,11 @@ class BarrierSet:
         if gn < 1e-9:
             return None  # the distance is at an extremum: nothing to guard this step
 
-        if m >= m_min or -m >= m_min:
-            side = self.sides[s.name] = 1.0 if m > 0.0 else -1.0
-        else:
+        def ahead():
+            qd_task = task_velocity().tolist()
+            return m + _LOOKAHEAD * sum(g[j] * qd_task[j] for j in joints)
 
-            def ahead():
-                qd_task = task_velocity().tolist()
-                return m + _LOOKAHEAD * sum(g[j] * qd_task[j] for j in joints)
-
-            side = self._side(s.name, m, m_min, inside, ahead)
+        side = self._side(s.name, m, m_min, inside, ahead)
         q_row = q
         if q_ref is not None:
             lead = change = 0.0
