@@ -31,5 +31,6 @@ def jit(fn=None, **options):
         return lambda f: jit(f, **options)
     if numba is None:
         return fn
-    options.setdefault("cache", True)
+    # Code generated at run time (exec) has no file to cache beside.
+    options.setdefault("cache", not fn.__code__.co_filename.startswith("<"))
     return numba.njit(**options)(fn)
