@@ -24,6 +24,8 @@ from .plant import PANDA_READY
 
 __all__ = [
     "LatencyRow",
+    "PYTHON_PHASES",
+    "phase_breakdown",
     "reference_path",
     "run_latency_benchmark",
     "start_configuration",
@@ -48,6 +50,15 @@ class LatencyRow:
     p99_us: float
     max_us: float
     fallbacks: int = 0
+    percentiles_us: dict | None = None  # {"p1": ..., "p50": ..., "p99.9": ...} of the steps
+
+
+#: Percentiles (%) of the per-step times kept in :attr:`LatencyRow.percentiles_us`.
+PERCENTILES = (1, 10, 25, 50, 75, 90, 95, 99, 99.9)
+
+
+def _percentiles(us: np.ndarray) -> dict:
+    return {f"p{p:g}": float(v) for p, v in zip(PERCENTILES, np.percentile(us, PERCENTILES))}
 
 
 def reference_path(robot: models.RobotParams, steps: int, dt: float) -> np.ndarray:
@@ -125,9 +136,81 @@ def run_latency_benchmark(
                 float(np.percentile(us, 99)),
                 float(us.max()),
                 fb + getattr(obj, "failures", 0),
+                _percentiles(us),
             )
         )
     return rows
+
+
+#: The phases of the Python step, each the attribute (of the controller or of one of its
+#: parts) whose calls are timed: kinematics and task, bounds, barrier rows, QP objective,
+#: the QP solve (the backend's call, daqp's binding included) and the acceptance check.
+PYTHON_PHASES = {
+    "kinematics": ("task", "evaluate"),
+    "bounds": ("bounds", "compute"),
+    "rows": ("barriers", "rows"),
+    "objective": (None, "_objective"),
+    "qp": ("qp", "solve"),
+    "check": (None, "_accept"),
+}
+
+
+def phase_breakdown(
+    robot: models.RobotParams = models.UR10E,
+    steps: int = 5_000,
+    warmup: int = 500,
+    dt: float = 0.002,
+    task: str = "tcp",
+) -> dict:
+    """Per-phase time of our Python step on the benchmark's path: {phase: {"p50", "p99"}}
+    in us per step (a phase called twice in a step counts twice), plus "step" (the whole
+    call) and "other" (step minus the phases: argument checks, integration, bookkeeping).
+    Each timed attribute is wrapped on the instance, which adds about 0.1 us per phase."""
+    ctl = controller.SingularityAwareController(robot, dt, controller.ControllerConfig(task=task))
+    acc = dict.fromkeys(PYTHON_PHASES, 0)
+    clock = time.perf_counter_ns
+
+    def timed(name, fn):
+        def wrapper(*args, **kwargs):
+            t0 = clock()
+            out = fn(*args, **kwargs)
+            acc[name] += clock() - t0
+            return out
+
+        return wrapper
+
+    for name, (part, attr) in PYTHON_PHASES.items():
+        owner = ctl if part is None else getattr(ctl, part)
+        setattr(owner, attr, timed(name, getattr(owner, attr)))
+    path = reference_path(robot, steps + warmup, dt)
+    q = start_configuration(robot)
+    per_step = {name: np.zeros(steps) for name in (*PYTHON_PHASES, "step")}
+    for k in range(steps + warmup):
+        for name in acc:
+            acc[name] = 0
+        t0 = clock()
+        qd = ctl.step(q, path[k])
+        t1 = clock()
+        q = q + qd * dt
+        if k >= warmup:
+            per_step["step"][k - warmup] = t1 - t0
+            for name, ns in acc.items():
+                per_step[name][k - warmup] = ns
+    per_step["other"] = per_step["step"] - sum(per_step[name] for name in PYTHON_PHASES)
+    return {
+        name: {"p50": float(np.percentile(ns, 50)) / 1e3, "p99": float(np.percentile(ns, 99)) / 1e3}
+        for name, ns in per_step.items()
+    }
+
+
+def format_phases(phases: dict, title: str) -> str:
+    """One line per phase: p50 and p99 (us) and the share of the step's p50."""
+    total = phases["step"]["p50"]
+    lines = [f"{title:32s} {'p50 us':>9s} {'p99 us':>9s} {'of step p50':>12s}"]
+    for name, t in phases.items():
+        share = f"{100 * t['p50'] / total:11.0f}%" if name != "step" else ""
+        lines.append(f"  {name:30s} {t['p50']:9.1f} {t['p99']:9.1f} {share}")
+    return "\n".join(lines)
 
 
 def format_rows(rows: list[LatencyRow]) -> str:

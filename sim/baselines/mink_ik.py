@@ -72,17 +72,22 @@ class MinkBaseline:
             self._posture_set = True
         self.task.set_target(mink.SE3.from_matrix(np.asarray(target_pose, dtype=float)))
         try:
+            if self.solver == "daqp":  # as mink's own examples call it
+                return self._solve()
             with warnings.catch_warnings():  # qpsolvers' and osqp's notes on every OSQP call
                 warnings.simplefilter("ignore", SparseConversionWarning)
                 warnings.simplefilter("ignore", PendingDeprecationWarning)
-                return mink.solve_ik(
-                    self.configuration,
-                    self.tasks,
-                    self.dt,
-                    self.solver,
-                    damping=self.damping,
-                    limits=self.limits,
-                )
+                return self._solve()
         except mink.exceptions.NoSolutionFound:
             self.failures += 1
             return np.zeros(self.robot.dof)
+
+    def _solve(self) -> np.ndarray:
+        return mink.solve_ik(
+            self.configuration,
+            self.tasks,
+            self.dt,
+            self.solver,
+            damping=self.damping,
+            limits=self.limits,
+        )

@@ -8,7 +8,12 @@ import time
 
 import numpy as np
 
-from spherify.sim.latency import format_rows, run_latency_benchmark
+from spherify.sim.latency import (
+    format_phases,
+    format_rows,
+    phase_breakdown,
+    run_latency_benchmark,
+)
 from spherify.sim.scenarios.pick_place import run_pick_place
 
 from .common import add_robot, robot_named, write_json
@@ -29,6 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--no-mink", action="store_true", help="time ours only")
     parser.add_argument("--no-loop", action="store_true", help="skip the full-loop run")
+    parser.add_argument(
+        "--no-phases", action="store_true", help="skip the per-phase breakdown of our step"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -63,15 +71,20 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--steps must be at least 100, got {args.steps}")
     robot = robot_named(args.robot)
     rows = run_latency_benchmark(robot, steps=args.steps, include_mink=not args.no_mink)
+    phases = None if args.no_phases else phase_breakdown(robot, steps=min(args.steps, 5_000))
     loop = None if args.no_loop else full_loop(robot)
     if args.json:
-        print(write_json({"latency": [r.__dict__ for r in rows], "full_loop": loop}))
+        latency = [r.__dict__ for r in rows]
+        print(write_json({"latency": latency, "phases": phases, "full_loop": loop}))
         return 0
     print(
         f"spherify bench: {robot.name}, {args.steps} steps per controller (p50/p99/max of"
         f" time.perf_counter_ns per step), interleaved in one process\n"
     )
     print(format_rows(rows))
+    if phases is not None:
+        print()
+        print(format_phases(phases, "ours (tcp, daqp), per phase"))
     if loop is not None:
         print(
             f"\nfull loop (pick-and-place, 1 box, 500 Hz control, 2 kHz physics):"

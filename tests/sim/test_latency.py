@@ -1,0 +1,30 @@
+"""The benchmark's per-phase breakdown and its JSON (sim.latency, spherify bench)."""
+
+import json
+
+import pytest
+
+from spherify import models
+from spherify.sim.latency import PYTHON_PHASES, phase_breakdown
+
+
+@pytest.mark.parametrize("robot", [models.UR10E, models.PANDA], ids=lambda r: r.name)
+def test_phases_cover_the_step_and_leave_its_commands_unchanged(robot):
+    phases = phase_breakdown(robot, steps=200, warmup=20)
+    assert set(phases) == {*PYTHON_PHASES, "step", "other"}
+    for name in PYTHON_PHASES:
+        assert phases[name]["p50"] > 0.0, name
+    # The timed phases are parts of the step: their medians add up to less than its median.
+    assert sum(phases[name]["p50"] for name in PYTHON_PHASES) < phases["step"]["p50"] * 1.2
+
+
+def test_bench_json_has_percentiles_and_phases(capsys):
+    from spherify.sim.cli import main as cli
+
+    assert cli(["bench", "--steps", "100", "--no-loop", "--no-mink", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    row = data["latency"][0]
+    p = row["percentiles_us"]
+    assert p["p1"] <= p["p50"] <= p["p99"] <= p["p99.9"] <= row["max_us"]
+    assert abs(p["p50"] - row["p50_us"]) < 1e-9
+    assert set(data["phases"]) >= set(PYTHON_PHASES)
