@@ -41,18 +41,23 @@ def check_available(names, robot: RobotParams) -> None:
             )
 
 
-def make_controller(name: str, robot: RobotParams, dt: float, tcp_offset=None):
+def make_controller(name: str, robot: RobotParams, dt: float, tcp_offset=None, options=None):
     """A controller with ``step(q, target_pose, twist=None) -> qd`` and ``reset(qd0=None)``.
 
     Ours is :class:`controller.SingularityAwareController` for every robot (the task of the
     name; a redundant arm gets its posture task). ``tcp_offset`` (4, 4): flange -> TCP,
-    given to every controller that tracks the TCP.
+    given to every controller that tracks the TCP. ``options``: ControllerConfig fields for
+    ours (``{"kp_pos": 5.0, "barriers": {"wrist_deg": 3.0}}``); the baselines take none.
     """
     (name,) = resolve_names([name])
     check_available([name], robot)
     if name.startswith("spherify-"):
         task = name.split("-", 1)[1]
-        cfg = controller.ControllerConfig(task=task, tcp_offset=tcp_offset)
+        options = dict(options or {})
+        barriers = controller.BarrierConfig(**options.pop("barriers", {}))
+        cfg = controller.ControllerConfig(
+            task=task, tcp_offset=tcp_offset, barriers=barriers, **options
+        )
         return controller.SingularityAwareController(robot, dt, cfg)
     if name == "mink":
         return MinkBaseline(robot, dt, solver="daqp", tcp_offset=tcp_offset)

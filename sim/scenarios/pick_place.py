@@ -234,14 +234,16 @@ def run_pick_place(
     trace: bool = False,
     on_step=None,
     kind=None,
+    options=None,
 ) -> PickPlaceResult:
     """One seeded pick-and-place run of ``controller`` on the MuJoCo plant.
 
     ``trace``: keep the time series (t, true q, qd command, err) for plots;
     ``on_step(plant)``: called after every control period (e.g. to render frames);
     ``kind``: the plant's kind (:class:`~sim.plant_kinds.PlantKind`, a spec string, or None
-    for the velocity servo). The controller gets :attr:`Plant.q_measured`; the metrics are
-    on the true state.
+    for the velocity servo); ``options``: our controller's config fields
+    (:func:`sim.controllers.make_controller`). The controller gets :attr:`Plant.q_measured`;
+    the metrics are on the true state.
     """
     (controller,) = resolve_names([controller])
     cell, tasks = generate_tasks(seed, robot, n_objects)
@@ -249,7 +251,7 @@ def run_pick_place(
     kin = _kinematics(robot)
     q0 = kin.nearest(_grasp_pose((0.5 * robot.reach, 0.0), 0.0, 0.4), kin.facing(0.0))
     plant.reset(q0)
-    ctl = make_controller(controller, robot, plant.dt, tcp_offset=plant.tcp_offset)
+    ctl = make_controller(controller, robot, plant.dt, tcp_offset=plant.tcp_offset, options=options)
     rec = RunRecorder(robot, plant.dt)
     rec.start(np.zeros(robot.dof))
     fast, slow = _motion_limits(robot)
