@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 from tqdm import tqdm
@@ -13,6 +12,7 @@ from spherify.sim.cli import CliError
 from spherify.sim.controllers import CONTROLLERS, check_available, resolve_names
 from spherify.sim.plots import plot_controllers, plot_run
 from spherify.sim.scenarios.pick_place import run_pick_place
+from spherify.sim.sweep_run import LocalExecutor
 
 from .common import add_output, add_plant, add_robot, fmt, output_dir, robot_named, write_json
 
@@ -64,25 +64,18 @@ def run_cells(
         for c in controllers
         for i, s in enumerate(seeds)
     ]
-    runs, traces = [], {}
+    outputs = [None] * len(work)
     bar = tqdm(total=len(work), desc="pick-place", unit="run", disable=not progress, leave=False)
-    if jobs > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            outputs = list(_progress(pool.map(_one, work), bar))
-    else:
-        outputs = list(_progress(map(_one, work), bar))
+    for i, output in LocalExecutor(jobs).map_unordered(_one, work):
+        outputs[i] = output
+        bar.update(1)
     bar.close()
+    runs, traces = [], {}
     for row, trace in outputs:
         runs.append(row)
         if trace:
             traces[row["controller"]] = trace
     return runs, traces
-
-
-def _progress(iterator, bar):
-    for item in iterator:
-        bar.update(1)
-        yield item
 
 
 def summarize(runs: list[dict]) -> dict:
