@@ -36,6 +36,12 @@ the robot's joint limits instead, next to a reference configuration.
 here, another family's from ``robot.family.ik_nearest`` (the Panda's numerical one,
 :func:`models.numerical_ik.solve_nearest`). The rest of the module is the UR family's and
 raises ``ValueError`` for another arm.
+
+Compiled path. With numba (the ``[fast]`` extra) :func:`solve`, :func:`solve_labelled`,
+:func:`solve_branch` and :func:`solve_batch` run the kernels of
+:mod:`models.compiled_kinematics` (one compiled call per public call, pose check included);
+the numpy code here is the reference implementation and the path without numba (or with
+``SPHERIFY_NO_JIT=1``). Both give the same solutions to rounding.
 """
 
 from __future__ import annotations
@@ -45,6 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import compiled_kinematics as _kernels
 from .robots import UR10E, RobotParams
 from .validation import as_config, as_pose
 
@@ -78,6 +85,9 @@ _SAME_TOL = 1e-9
 _TWO_PI = 2.0 * math.pi
 _SIGNS = np.array([1.0, -1.0])
 
+#: True when the public functions run the compiled kernels (numba available, not switched off).
+_COMPILED = _kernels.AVAILABLE
+
 
 @dataclass(frozen=True)
 class IKSolution:
@@ -100,10 +110,20 @@ def _wrap(x):
 
 
 def _as_poses(poses) -> np.ndarray:
-    """``poses`` as (N, 4, 4) transforms passing :func:`as_pose`, checked vectorised."""
-    arr = np.asarray(poses, dtype=float)
+    """``poses`` as C-contiguous (N, 4, 4) transforms passing :func:`as_pose`."""
+    arr = np.ascontiguousarray(poses, dtype=float)
     if arr.ndim != 3 or arr.shape[1:] != (4, 4):
         raise ValueError(f"poses must have shape (N, 4, 4), got {arr.shape}")
+    i = _kernels.pose_error_index(arr, _POSE_TOL) if _COMPILED else _first_bad_pose(arr)
+    if i >= 0:
+        as_pose(arr[i], name=f"poses[{i}]", tol=_POSE_TOL)
+        raise ValueError(f"poses[{i}] is not a valid pose")
+    return arr
+
+
+def _first_bad_pose(arr: np.ndarray) -> int:
+    """Index of the first of the transforms ``arr`` (N, 4, 4) failing :func:`as_pose`, or -1
+    (vectorised)."""
     c = np.ascontiguousarray(arr.transpose(2, 1, 0))  # c[j, i] = arr[:, i, j]
     R = c[:3, :3]  # columns of the rotations
     with np.errstate(invalid="ignore", over="ignore"):
@@ -112,11 +132,7 @@ def _as_poses(poses) -> np.ndarray:
         det = (R[0] * np.cross(R[1], R[2], axis=0)).sum(axis=0)
         bad = ~(orth <= _POSE_TOL) | ~(last <= _POSE_TOL) | ~(det >= 0.0)
         bad |= ~np.isfinite(c).all(axis=(0, 1))
-    if bad.any():
-        i = int(np.argmax(bad))
-        as_pose(arr[i], name=f"poses[{i}]", tol=_POSE_TOL)
-        raise ValueError(f"poses[{i}] is not a valid pose")
-    return arr
+    return int(np.argmax(bad)) if bad.any() else -1
 
 
 def _q6_in_reach(q6, a, b, p, robot: RobotParams) -> np.ndarray:
@@ -211,6 +227,19 @@ def _solve(T: np.ndarray, robot: RobotParams, q6_free: float, tol: float):
     return q, valid
 
 
+def _lengths(robot: RobotParams) -> np.ndarray:
+    """d1, a2, a3, d4, d5, d6 (m) of a UR-family ``robot``, the kernels' ``lengths``."""
+    d, a = robot.d, robot.a
+    return np.array((d[0], a[1], a[2], d[3], d[4], d[5]))
+
+
+def _solve_poses(T: np.ndarray, robot: RobotParams, q6_free: float, tol: float):
+    """:func:`_solve` of checked poses ``T`` (N, 4, 4), compiled where available."""
+    if _COMPILED:
+        return _kernels.ur_ik_batch(T, _lengths(robot), q6_free, tol)
+    return _solve(T, robot, q6_free, tol)
+
+
 def _family_name(robot) -> str:
     if not isinstance(robot, RobotParams):
         raise ValueError(f"robot must be a RobotParams, got {type(robot).__name__}")
@@ -239,12 +268,22 @@ def solve_batch(
     ``valid`` False. Coinciding branches (singular poses) are all kept.
     """
     _check(robot, q6_free, tol)
-    return _solve(_as_poses(poses), robot, float(q6_free), float(tol))
+    return _solve_poses(_as_poses(poses), robot, float(q6_free), float(tol))
 
 
 def _distinct(pose, robot: RobotParams, q6_free: float, tol: float):
     """Distinct solutions of one pose, (k, 6), and their rows in :data:`BRANCHES`."""
     _check(robot, q6_free, tol)
+    if _COMPILED:
+        T = np.ascontiguousarray(pose, dtype=float)
+        if T.shape == (4, 4):
+            qs, rows = _kernels.ur_ik_distinct(
+                T, _lengths(robot), float(q6_free), float(tol), _POSE_TOL
+            )
+            if not (rows.shape[0] and rows[0] < 0):
+                return qs, rows.tolist()
+        as_pose(T, tol=_POSE_TOL)
+        raise ValueError("pose is not a valid pose")
     q, valid = _solve(as_pose(pose, tol=_POSE_TOL)[None], robot, float(q6_free), float(tol))
     rows = np.flatnonzero(valid[0]).tolist()
     qs = q[0, rows]
@@ -290,7 +329,8 @@ def solve_branch(
     if branch not in BRANCHES:
         raise ValueError(f"shoulder, elbow and wrist must each be +1 or -1, got {branch}")
     _check(robot, q6_free, tol)
-    q, valid = _solve(as_pose(pose, tol=_POSE_TOL)[None], robot, float(q6_free), float(tol))
+    T = as_pose(pose, tol=_POSE_TOL)[None]
+    q, valid = _solve_poses(np.ascontiguousarray(T), robot, float(q6_free), float(tol))
     j = BRANCHES.index(branch)
     return q[0, j] if valid[0, j] else None
 
