@@ -7,7 +7,7 @@ does. PyOpenGL binds one platform per process, so the first backend that loads i
 one the process can use. Without a working backend :class:`RenderError` says what is
 missing; rendering is optional and the physics never needs it.
 
-GIFs are written with Pillow; MP4 needs an ``ffmpeg`` executable on ``PATH``.
+GIFs are written with Pillow here; MP4s by :mod:`sim.video` (imageio-ffmpeg's bundled ffmpeg).
 
 Importing this module (``sim`` does it before MuJoCo is imported) checks ``MUJOCO_GL``:
 MuJoCo imports the backend it names eagerly, and a missing OSMesa or EGL library would make
@@ -21,8 +21,6 @@ import ctypes
 import ctypes.util
 import glob
 import os
-import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -35,8 +33,6 @@ __all__ = [
     "backend_order",
     "write_png",
     "write_gif",
-    "write_mp4",
-    "write_video",
 ]
 
 #: Headless backends, and the shared library each needs.
@@ -46,7 +42,7 @@ _GL_PROBLEM: str | None = None  # why MUJOCO_GL was disabled at import, if it wa
 
 
 class RenderError(RuntimeError):
-    """No working OpenGL backend, or a video cannot be written."""
+    """No working OpenGL backend, or a video cannot be written (:mod:`sim.video`)."""
 
 
 def _library_problem(backend: str) -> str | None:
@@ -134,12 +130,23 @@ def _open_context(backend: str | None, width: int, height: int):
     )
 
 
+def _orbit(camera: tuple) -> tuple[float, float, float]:
+    """``camera`` as (azimuth deg, elevation deg, distance m), checked."""
+    values = tuple(float(v) for v in camera)
+    if len(values) != 3 or not all(np.isfinite(values)) or not values[2] > 0.0:
+        raise ValueError(
+            f"camera must be (azimuth_deg, elevation_deg, distance_m > 0), got {camera!r}"
+        )
+    return values
+
+
 class Renderer:
     """Offscreen renderer of a MuJoCo model: ``Renderer(model).render(data)`` -> RGB frame.
 
     ``width`` x ``height`` pixels (at most the model's offscreen buffer, ``visual/global``),
-    ``camera``: a camera name or id of the model, or ``None`` for the free camera.
-    Use as a context manager, or call :meth:`close`.
+    ``camera``: a camera name or id of the model, ``None`` for MuJoCo's default free camera,
+    or ``(azimuth_deg, elevation_deg, distance_m)``: the free camera looking at the model's
+    centre from there. Use as a context manager, or call :meth:`close`.
     """
 
     def __init__(
@@ -158,8 +165,10 @@ class Renderer:
         self.model = model
         self.width, self.height = width, height
         self._camera = mujoco.MjvCamera()
-        if camera is None:
+        if camera is None or isinstance(camera, tuple):
             mujoco.mjv_defaultFreeCamera(model, self._camera)
+            if camera is not None:
+                self._camera.azimuth, self._camera.elevation, self._camera.distance = _orbit(camera)
         else:
             cam_id = (
                 camera
@@ -253,50 +262,3 @@ def write_gif(path, frames, fps: float = 25.0) -> Path:
         optimize=False,
     )
     return path
-
-
-def write_mp4(path, frames, fps: float = 25.0) -> Path:
-    """Write RGB frames as an H.264 MP4 through ``ffmpeg`` (RenderError if it is missing)."""
-    frames = _frames(frames)
-    ffmpeg = shutil.which("ffmpeg")
-    if ffmpeg is None:
-        raise RenderError("writing MP4 needs an ffmpeg executable on PATH; write a GIF instead")
-    h, w, _ = frames[0].shape
-    path = Path(path)
-    cmd = [
-        ffmpeg,
-        "-y",
-        "-loglevel",
-        "error",
-        "-f",
-        "rawvideo",
-        "-pix_fmt",
-        "rgb24",
-        "-s",
-        f"{w}x{h}",
-        "-r",
-        f"{fps}",
-        "-i",
-        "-",
-        "-vf",
-        "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-        "-pix_fmt",
-        "yuv420p",
-        "-vcodec",
-        "libx264",
-        str(path),
-    ]
-    proc = subprocess.run(cmd, input=b"".join(f.tobytes() for f in frames), capture_output=True)
-    if proc.returncode != 0:
-        raise RenderError(f"ffmpeg failed: {proc.stderr.decode(errors='replace').strip()}")
-    return path
-
-
-def write_video(path, frames, fps: float = 25.0) -> Path:
-    """Write frames as GIF or MP4, chosen by the suffix of ``path``."""
-    suffix = Path(path).suffix.lower()
-    if suffix == ".gif":
-        return write_gif(path, frames, fps)
-    if suffix == ".mp4":
-        return write_mp4(path, frames, fps)
-    raise ValueError(f"path must end in .gif or .mp4, got {str(path)!r}")

@@ -3,7 +3,6 @@ construction, start poses and argument checks, rendering, and the committed scen
 (the servo physics: test_plant_servo.py; boxes and grasping: test_plant_cell.py)."""
 
 import os
-import shutil
 import subprocess
 import sys
 import textwrap
@@ -164,13 +163,7 @@ def test_rendering_works_or_fails_with_a_clear_error(tmp_path):
     frames = [np.full((8, 10, 3), v, np.uint8) for v in (0, 128, 255)]
     assert render.write_png(tmp_path / "a.png", frames[1]).stat().st_size > 0
     assert render.write_gif(tmp_path / "a.gif", frames, fps=10).stat().st_size > 0
-    with pytest.raises(ValueError, match="gif or .mp4"):
-        render.write_video(tmp_path / "a.avi", frames)
-    if shutil.which("ffmpeg"):
-        assert render.write_video(tmp_path / "a.mp4", frames).stat().st_size > 0
-    else:
-        with pytest.raises(render.RenderError, match="ffmpeg"):
-            render.write_video(tmp_path / "a.mp4", frames)
+    # MP4s: tests/sim/test_video.py
 
 
 def test_missing_gl_libraries_give_a_clear_error_not_a_crash():
