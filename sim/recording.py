@@ -1,0 +1,230 @@
+"""A recorded run for replay (``spherify view``): what the plant did, frame by frame.
+
+A :class:`Recorder` is an ``on_step(plant)`` callback (``run_pick_place(..., on_step=rec)``
+or any loop over :meth:`Plant.step`) that samples the plant at ``fps``: the time, the TRUE
+joint angles and the world pose of every body. :meth:`Recorder.recording` adds the signed
+distances to the robot family's singular sets along those joint angles (their units and
+bands) and the visible geometry of the model (:class:`Geoms`), so that a recording needs
+neither MuJoCo nor the scene to be shown. :func:`save` and :func:`load` write and read it as
+one compressed ``.npz`` (about 30 kB per minute of a pick-and-place run at 25 frames/s).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from spherify.models.robots import RobotParams
+
+__all__ = ["Geoms", "Recording", "Recorder", "save", "load", "FORMAT"]
+
+#: Version of the file layout written by :func:`save`.
+FORMAT = 1
+
+
+@dataclass(frozen=True)
+class Geoms:
+    """The visible geoms of a model, in MuJoCo's conventions: ``type`` (mjtGeom), ``body``
+    (index into the recording's bodies), ``size`` (MuJoCo's size triple, m), ``pos`` (m)
+    and ``quat`` (w, x, y, z) in the body's frame, ``rgba`` in [0, 1], and for mesh geoms
+    ``mesh`` (first vertex, vertex count, first face, face count; -1 otherwise) into
+    ``mesh_vert`` (m, in the geom's frame) and ``mesh_face`` (vertex indices)."""
+
+    name: np.ndarray
+    type: np.ndarray
+    body: np.ndarray
+    size: np.ndarray
+    pos: np.ndarray
+    quat: np.ndarray
+    rgba: np.ndarray
+    mesh: np.ndarray
+    mesh_vert: np.ndarray
+    mesh_face: np.ndarray
+
+    def select(self, keep) -> Geoms:
+        """The geoms where the boolean mask ``keep`` is true (meshes kept as they are)."""
+        keep = np.asarray(keep, dtype=bool)
+        if keep.shape != self.type.shape:
+            raise ValueError(f"keep must be a mask of {self.type.size} geoms, got {keep.shape}")
+        per_geom = {"name", "type", "body", "size", "pos", "quat", "rgba", "mesh"}
+        return Geoms(
+            **{
+                f.name: getattr(self, f.name)[keep] if f.name in per_geom else getattr(self, f.name)
+                for f in fields(self)
+            }
+        )
+
+
+@dataclass(frozen=True)
+class Recording:
+    """A run sampled at ``fps``: ``t`` (F,) s, ``q`` (F, n) the plant's true joint angles
+    (rad), ``distances`` (F, k) the signed distances to the family's singular sets (rad or
+    m, ``set_names``, ``set_units``, ``set_bands``: the evaluation band, NaN for a model
+    set without one), ``body_pos`` (F, B, 3) m and ``body_quat`` (F, B, 4) the world poses
+    of the model's bodies (``body_names``), ``geoms`` what is drawn, ``meta`` free-form
+    JSON-able facts (robot, controller, seed, plant, ...)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    distances: np.ndarray
+    set_names: tuple[str, ...]
+    set_units: tuple[str, ...]
+    set_bands: np.ndarray
+    body_names: tuple[str, ...]
+    body_pos: np.ndarray
+    body_quat: np.ndarray
+    geoms: Geoms
+    fps: float
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def frames(self) -> int:
+        """Number of frames F."""
+        return int(self.t.size)
+
+
+def singular_distances(robot: RobotParams, q: np.ndarray):
+    """Signed distances (N, k) along ``q`` (N, n) to ``robot``'s family's singular sets,
+    with their names, units and bands (NaN for a model set)."""
+    sets = robot.family.singular_sets(robot)
+    q = np.asarray(q, dtype=float).reshape(-1, robot.dof)
+    distances = np.stack([np.asarray(s.distances(q), dtype=float) for s in sets], axis=1)
+    bands = np.array([math.nan if s.band is None else float(s.band) for s in sets])
+    return distances, tuple(s.name for s in sets), tuple(s.unit for s in sets), bands
+
+
+def _model_geoms(model) -> Geoms:
+    """The geoms MuJoCo draws by default (groups 0-2, not transparent) of ``model``."""
+    import mujoco
+
+    rgba = np.array(model.geom_rgba, dtype=float)
+    has_mat = model.geom_matid >= 0
+    rgba[has_mat] = model.mat_rgba[model.geom_matid[has_mat]]
+    keep = (
+        (model.geom_group < 3)
+        & (rgba[:, 3] > 0.0)
+        & (model.geom_type != mujoco.mjtGeom.mjGEOM_HFIELD)
+    )
+    mesh = np.full((model.ngeom, 4), -1, dtype=np.int64)
+    for g in np.flatnonzero(model.geom_type == mujoco.mjtGeom.mjGEOM_MESH):
+        m = model.geom_dataid[g]
+        mesh[g] = (
+            model.mesh_vertadr[m],
+            model.mesh_vertnum[m],
+            model.mesh_faceadr[m],
+            model.mesh_facenum[m],
+        )
+    names = [
+        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+        for g in range(model.ngeom)
+    ]
+    return Geoms(
+        name=np.array(names),
+        type=np.array(model.geom_type, dtype=np.int64),
+        body=np.array(model.geom_bodyid, dtype=np.int64),
+        size=np.array(model.geom_size, dtype=float),
+        pos=np.array(model.geom_pos, dtype=float),
+        quat=np.array(model.geom_quat, dtype=float),
+        rgba=rgba,
+        mesh=mesh,
+        mesh_vert=np.array(model.mesh_vert, dtype=np.float32).reshape(-1, 3),
+        mesh_face=np.array(model.mesh_face, dtype=np.int64).reshape(-1, 3),
+    ).select(keep)
+
+
+class Recorder:
+    """``on_step(plant)`` callback that samples ``plant`` at ``fps`` frames per second of
+    simulated time (every round(1 / (fps dt)) control periods), starting with its state at
+    construction; :meth:`recording` returns what it sampled."""
+
+    def __init__(self, plant, fps: float = 25.0):
+        fps = float(fps)
+        if not 0.0 < fps <= 1.0 / plant.dt:
+            raise ValueError(f"fps must be in (0, {1.0 / plant.dt:g}] (1 / dt), got {fps}")
+        self.robot, self.model = plant.robot, plant.model
+        self.every = max(1, round(1.0 / (fps * plant.dt)))
+        self.fps = 1.0 / (self.every * plant.dt)
+        self._t, self._q, self._pos, self._quat, self._k = [], [], [], [], 0
+        self._sample(plant)
+
+    def _sample(self, plant) -> None:
+        self._t.append(plant.time)
+        self._q.append(np.array(plant.q, dtype=float))
+        self._pos.append(np.array(plant.data.xpos, dtype=np.float32))
+        self._quat.append(np.array(plant.data.xquat, dtype=np.float32))
+
+    def __call__(self, plant) -> None:
+        self._k += 1
+        if self._k % self.every == 0:
+            self._sample(plant)
+
+    def recording(self, **meta) -> Recording:
+        """The frames so far as a :class:`Recording`; ``meta``: facts to keep with it."""
+        import mujoco
+
+        q = np.array(self._q)
+        distances, names, units, bands = singular_distances(self.robot, q)
+        model = self.model
+        bodies = tuple(
+            mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
+            for b in range(model.nbody)
+        )
+        return Recording(
+            t=np.array(self._t),
+            q=q,
+            distances=distances,
+            set_names=names,
+            set_units=units,
+            set_bands=bands,
+            body_names=bodies,
+            body_pos=np.array(self._pos),
+            body_quat=np.array(self._quat),
+            geoms=_model_geoms(model),
+            fps=self.fps,
+            meta={"robot": self.robot.name, "dof": self.robot.dof, **meta},
+        )
+
+
+_TUPLES = ("set_names", "set_units", "body_names")
+
+
+def save(path, recording: Recording) -> Path:
+    """Write ``recording`` to ``path`` (a compressed ``.npz``); returns the path."""
+    if not isinstance(recording, Recording):
+        raise ValueError(f"recording must be a Recording, got {type(recording).__name__}")
+    path = Path(path)
+    if path.suffix != ".npz":
+        raise ValueError(f"path must end in .npz, got {str(path)!r}")
+    arrays = {f"geoms.{f.name}": getattr(recording.geoms, f.name) for f in fields(Geoms)}
+    for f in fields(Recording):
+        value = getattr(recording, f.name)
+        if f.name == "meta":
+            value = json.dumps({"format": FORMAT, **value})
+        if f.name != "geoms":
+            arrays[f.name] = np.asarray(value)
+    np.savez_compressed(path, **arrays)
+    return path
+
+
+def load(path) -> Recording:
+    """Read a recording written by :func:`save` (ValueError if it is not one)."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            data = {k: npz[k] for k in npz.files}
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"path {str(path)!r} is not a recording (.npz): {exc}") from exc
+    try:
+        meta = json.loads(str(data.pop("meta")))
+        if meta.pop("format") != FORMAT:
+            raise ValueError(f"format is not {FORMAT}")
+        geoms = Geoms(**{f.name: data.pop(f"geoms.{f.name}") for f in fields(Geoms)})
+        fps = float(data.pop("fps"))
+        values = {k: (tuple(str(x) for x in v) if k in _TUPLES else v) for k, v in data.items()}
+        return Recording(**values, geoms=geoms, meta=meta, fps=fps)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"path {str(path)!r} is not a spherify recording: {exc}") from exc
