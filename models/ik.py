@@ -275,8 +275,9 @@ def _distinct(pose, robot: RobotParams, q6_free: float, tol: float):
     """Distinct solutions of one pose, (k, 6), and their rows in :data:`BRANCHES`."""
     _check(robot, q6_free, tol)
     if _COMPILED:
-        T = np.ascontiguousarray(pose, dtype=float)
+        T = np.asarray(pose, dtype=float)
         if T.shape == (4, 4):
+            T = np.ascontiguousarray(T)
             qs, rows = _kernels.ur_ik_distinct(
                 T, _lengths(robot), float(q6_free), float(tol), _POSE_TOL
             )
