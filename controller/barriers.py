@@ -113,13 +113,19 @@ class BarrierSet:
         self.G = np.zeros((self.m, self.n))
         self.h = [INF] * self.m
         self._rows: list = [None] * self.m  # the row last written to G, None when off
+        self.held = None  # where the sides are kept instead (the compiled step's state)
         self.reset()
 
     def reset(self) -> None:
         """Forget the sides held so far."""
-        self.sides: dict[str, float] = {}
+        self._sides: dict[str, float] = {}
         self.on: list = []
         self.escapes: list = []
+
+    @property
+    def sides(self) -> dict[str, float]:
+        """The side (+-1) held of each set, by name."""
+        return self._sides if self.held is None else self.held()
 
     def distances(self, q) -> dict[str, float]:
         """The distance (rad or m) of every set of the family at ``q`` (n floats, rad)."""
@@ -182,7 +188,7 @@ class BarrierSet:
         where ``ahead()`` (the distance the unconstrained task motion leads to within 0.2 s)
         decides. A restart next to a barrier so stays on its side: no side is ever chosen
         across the set."""
-        sides = self.sides
+        sides = self._sides
         if m >= m_min or -m >= m_min:
             side = sides[name] = 1.0 if m > 0.0 else -1.0
             return side

@@ -26,6 +26,7 @@ from spherify.models.dh import DHFloatKinematics
 from spherify.models.robots import RobotParams
 
 from .barriers import BarrierSet
+from .compiled import make_compiled_step
 from .config import ControllerConfig
 from .joint_bounds import JointBounds
 from .qp import make_backend
@@ -64,7 +65,9 @@ class SingularityAwareController:
     after :meth:`reset`); ``posture_gain`` (1/s) and ``posture_weight`` (m^2/rad^2, against
     the TCP task's unit weight) shape its pull. ``calibration``: the arm's calibrated DH
     table (same joints), used for tracking while the singular sets stay ``robot``'s nominal
-    closed forms. Call :meth:`step` once per period.
+    closed forms. ``hot_path``: "auto" (the compiled step where it serves this
+    configuration, see :attr:`hot_path`), "compiled" (an error where it cannot) or
+    "python" (the reference implementation). Call :meth:`step` once per period.
     """
 
     def __init__(
@@ -77,6 +80,7 @@ class SingularityAwareController:
         posture_gain: float = 2.0,
         posture_weight: float = 0.05,
         calibration: RobotParams | None = None,
+        hot_path: str = "auto",
     ):
         if not isinstance(robot, RobotParams):
             raise ValueError(f"robot must be a models.RobotParams, got {type(robot).__name__}")
@@ -131,7 +135,32 @@ class SingularityAwareController:
         self._smoother = (
             JerkLimiter(n, dt, robot.qdd_max, config.max_jerk) if config.smoothing else None
         )
+        self._compiled = None
         self.reset()
+        self._compiled = make_compiled_step(self, hot_path)
+        if self._compiled is not None:
+            self.step = self._compiled.step  # the instance's step: no dispatch per call
+
+    @property
+    def hot_path(self) -> str:
+        """ "compiled" where the step runs as one compiled call (numba installed, not turned
+        off by ``SPHERIFY_NO_JIT=1``, a configuration it serves: the UR family, daqp, no
+        smoothing), else "python"."""
+        return "python" if self._compiled is None else "compiled"
+
+    @property
+    def qp(self):
+        """The QP backend of the Python step; replacing it moves the controller onto the
+        Python path (its state carried over)."""
+        return self._qp
+
+    @qp.setter
+    def qp(self, backend) -> None:
+        if getattr(self, "_compiled", None) is not None:
+            self._compiled.hand_over()
+            self._compiled = None
+            del self.step
+        self._qp = backend
 
     @staticmethod
     def _tracking_kinematics(robot: RobotParams, calibration, config: ControllerConfig):
@@ -165,6 +194,8 @@ class SingularityAwareController:
         self.barriers.reset()
         if self._smoother is not None:
             self._smoother.reset(self._qd_prev)
+        if self._compiled is not None:
+            self._compiled.reset(None if qd0 is None else self._qd_prev)
 
     def seed_command(self, qd, q=None) -> None:
         """Make ``qd`` (n,) rad/s, e.g. what was really sent or measured, the previous
@@ -177,6 +208,8 @@ class SingularityAwareController:
             self._q_ref = self._check_vec(q, "q")
         if self._smoother is not None:
             self._smoother.reset(self._qd_prev)
+        if self._compiled is not None:
+            self._compiled.seed_command(self._qd_prev, None if q is None else self._q_ref)
 
     def set_speed_scale(self, scale: float) -> None:
         """Use ``scale`` (0, 1] of the robot's speed limits from the next step on (a UR's
@@ -188,6 +221,8 @@ class SingularityAwareController:
             margin = math.radians(self.config.joint_margin_deg)
             self.bounds = JointBounds(self.robot, self.dt, margin, scale)
             self._speed_scale = scale
+            if self._compiled is not None:
+                self._compiled.update_parameters()
 
     def set_posture(self, q) -> None:
         """Rest posture (n,) rad of the null-space task from now on (until :meth:`reset`)."""
@@ -198,14 +233,20 @@ class SingularityAwareController:
     def stop(self) -> None:
         """From the next ``step`` on, decelerate to rest at the acceleration limits."""
         self._stopping = True
+        if self._compiled is not None:
+            self._compiled.set_stopping(True)
 
     def resume(self) -> None:
         """Leave the stop mode of :meth:`stop`; tracking restarts from the current command."""
         self._stopping = False
+        if self._compiled is not None:
+            self._compiled.set_stopping(False)
 
     @property
     def last_command(self) -> np.ndarray:
         """The last command returned by ``step`` (rad/s)."""
+        if self._compiled is not None:
+            return self._compiled.last_command
         return np.array(self._qd_prev, dtype=float)
 
     # -- input checks --------------------------------------------------------------------
@@ -428,6 +469,8 @@ class SingularityAwareController:
     @property
     def status(self) -> ControllerStatus:
         """What limited the last step (computed on demand, off the hot path)."""
+        if self._compiled is not None:
+            self._compiled.sync()
         if self._info is None:
             return ControllerStatus()
         q, qd, lo, hi, code, errors, solved, inside, events = self._info

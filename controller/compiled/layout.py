@@ -1,0 +1,67 @@
+"""Where each quantity sits in the arrays the compiled step passes to its kernels.
+
+``P`` (scalars), ``JP`` (per-joint rows, (JP_ROWS, n)), ``SP`` (per-set rows of the
+enabled singular sets, (m, SP_COLS)), the state ``S`` (n + n + m + m + FLAGS) and the
+outcome ``O`` (6 n + OUT_SCALARS). Units as in :mod:`controller`: rad, rad/s, rad/s^2, m, s.
+"""
+
+# P: scalars.
+P_DT, P_INV_DT, P_FAR, P_MAX_LEAD, P_GAIN, P_BRAKE = 0, 1, 2, 3, 4, 5
+P_KP_POS, P_KP_ROT, P_V_MAX, P_W_MAX, P_RHO2, P_DAMPING = 6, 7, 8, 9, 10, 11
+P_LAST_LO, P_LAST_HI, P_DECOUPLED, P_N_SETS = 12, 13, 14, 15
+P_FAIL_SOLVES = 16  # solves of each step reported failed (a test of the fallback chain)
+P_DH = 17  # 6 entries: a2, a3, d1, d4, d5, d6 of the tracking kinematics
+P_TOOL = 23  # 14 entries (kernels_ur.tool_array)
+P_SIZE = 37
+
+# JP rows.
+JP_Q_MIN_TOL, JP_Q_MAX_TOL, JP_Q_MIN, JP_Q_MAX = 0, 1, 2, 3
+JP_V_MAX, JP_A_DT, JP_Q_LO, JP_Q_HI, JP_TWO_A, JP_FREE_LO, JP_FREE_HI = 4, 5, 6, 7, 8, 9, 10
+JP_QDD, JP_QD_MAX = 11, 12  # the robot's acceleration and (unscaled) speed limits
+JP_ROWS = 13
+
+# SP columns; kinds of set.
+SP_KIND, SP_JOINT, SP_OFFSET, SP_THRESHOLD, SP_A_FIXED, SP_A2, SP_A3, SP_D5 = range(8)
+SP_COLS = 8
+KIND_ANGLE, KIND_UR_SHOULDER, KIND_UR_Q2 = 0, 1, 2
+
+# S flags after qd_prev (n), q_ref (n), sides (m), rows_on (m).
+F_HAS_REF, F_SEEDED, F_STOPPING, F_UNWINDING = 0, 1, 2, 3
+FLAGS = 4
+
+# O scalars after the position bounds pos_lo, pos_hi, the previous command the bounds
+# started from and the (clipped) q, n each.
+O_CODE, O_SOLVED, O_INSIDE, O_EVENTS, O_HAS_POS, O_ERR_ANGLE = 0, 1, 2, 3, 4, 5
+O_ERR_D = 6  # 3 entries
+OUT_SCALARS = 9
+
+# Codes (O_CODE): the step's status, or a bad input (nothing of the state changed).
+CODE_TRACKING, CODE_FALLBACK, CODE_STOPPED, CODE_STOPPING = 0, 1, 2, 3
+BAD_Q, BAD_QD_MEASURED, BAD_TARGET, BAD_TWIST = -1, -2, -3, -4
+
+# Events (bits of O_EVENTS), in the order the Python step appends them.
+EVENTS = (
+    "q_outside_limits",
+    "qd_measured_clipped",
+    "unwinding",
+    "escape_relaxed_0.5",
+    "escape_relaxed_0.25",
+    "escape_relaxed_0",
+    "brake_qp",
+    "brake_scaled",
+)
+EV_Q_OUTSIDE, EV_QD_CLIPPED, EV_UNWINDING, EV_RELAXED, EV_BRAKE_QP, EV_BRAKE_SCALED = (
+    0, 1, 2, 3, 6, 7
+)  # fmt: skip
+
+INF = 1e20  # controller.qp.base.INF: the bound of a row that is off
+
+
+def state_size(n: int, m: int) -> int:
+    """Length of ``S`` for n joints and m enabled sets."""
+    return 2 * n + 2 * m + FLAGS
+
+
+def scratch_size(n: int, m: int) -> int:
+    """Length of the scratch ``W``."""
+    return 6 * n + 51 + 4 * n + 4 * m + n * (n + 1) + 6 * n
