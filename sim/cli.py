@@ -23,6 +23,7 @@ COMMANDS = {
     "bench-models": "spherify.sim.commands.bench_models",
     "paths": "spherify.sim.commands.paths",
     "pick-place": "spherify.sim.commands.pick_place",
+    "view": "spherify.sim.commands.view",
     "sweep": "spherify.sim.commands.sweep",
     "report": "spherify.sim.commands.report",
     "ur": "spherify.controller.ur_command",

@@ -6,7 +6,7 @@ joint angles and the world pose of every body. :meth:`Recorder.recording` adds t
 distances to the robot family's singular sets along those joint angles (their units and
 bands) and the visible geometry of the model (:class:`Geoms`), so that a recording needs
 neither MuJoCo nor the scene to be shown. :func:`save` and :func:`load` write and read it as
-one compressed ``.npz`` (about 30 kB per minute of a pick-and-place run at 25 frames/s).
+one compressed ``.npz`` (about 6 kB per second of a pick-and-place run at 25 frames/s).
 """
 
 from __future__ import annotations
@@ -137,18 +137,26 @@ def _model_geoms(model) -> Geoms:
 
 
 class Recorder:
-    """``on_step(plant)`` callback that samples ``plant`` at ``fps`` frames per second of
-    simulated time (every round(1 / (fps dt)) control periods), starting with its state at
-    construction; :meth:`recording` returns what it sampled."""
+    """``on_step(plant)`` callback that samples a plant at ``fps`` frames per second of
+    simulated time (every round(1 / (fps dt)) control periods), starting with the state of
+    ``plant`` at construction, or, without one, with the first plant it is called with
+    (for ``run_pick_place``, which makes its plant); :meth:`recording` returns the frames."""
 
-    def __init__(self, plant, fps: float = 25.0):
-        fps = float(fps)
-        if not 0.0 < fps <= 1.0 / plant.dt:
-            raise ValueError(f"fps must be in (0, {1.0 / plant.dt:g}] (1 / dt), got {fps}")
-        self.robot, self.model = plant.robot, plant.model
-        self.every = max(1, round(1.0 / (fps * plant.dt)))
-        self.fps = 1.0 / (self.every * plant.dt)
+    def __init__(self, plant=None, fps: float = 25.0):
+        self._fps = float(fps)
+        if not self._fps > 0.0:
+            raise ValueError(f"fps must be positive, got {fps}")
         self._t, self._q, self._pos, self._quat, self._k = [], [], [], [], 0
+        self.model = None
+        if plant is not None:
+            self._bind(plant)
+
+    def _bind(self, plant) -> None:
+        if self._fps > 1.0 / plant.dt:
+            raise ValueError(f"fps must be at most 1 / dt = {1.0 / plant.dt:g}, got {self._fps}")
+        self.robot, self.model = plant.robot, plant.model
+        self.every = max(1, round(1.0 / (self._fps * plant.dt)))
+        self.fps = 1.0 / (self.every * plant.dt)
         self._sample(plant)
 
     def _sample(self, plant) -> None:
@@ -158,6 +166,11 @@ class Recorder:
         self._quat.append(np.array(plant.data.xquat, dtype=np.float32))
 
     def __call__(self, plant) -> None:
+        if self.model is None:
+            self._bind(plant)
+            return
+        if plant.model is not self.model:
+            raise ValueError("plant must be the plant this recorder started with")
         self._k += 1
         if self._k % self.every == 0:
             self._sample(plant)
@@ -166,6 +179,8 @@ class Recorder:
         """The frames so far as a :class:`Recording`; ``meta``: facts to keep with it."""
         import mujoco
 
+        if len(self._t) < 2:
+            raise ValueError(f"a recording needs at least 2 frames, got {len(self._t)}")
         q = np.array(self._q)
         distances, names, units, bands = singular_distances(self.robot, q)
         model = self.model

@@ -1,31 +1,67 @@
 """``spherify demo``: the main job. A short pick-and-place cell on the built-in UR10e with
-our controller: summary table, plots and (when headless rendering works) a GIF."""
+our controller: summary table, plots, the recorded run (``run.npz``, for ``spherify view``)
+and, when headless rendering works, an MP4 and a GIF of it."""
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 from spherify.sim.plots import plot_run
+from spherify.sim.recording import Recorder, save
 from spherify.sim.render import Renderer, RenderError, write_gif
 from spherify.sim.scenarios.pick_place import run_pick_place
 from spherify.sim.scene import CAMERA
+from spherify.sim.video import Mp4Writer
 
 from .common import add_output, add_plant, add_robot, output_dir, robot_named, write_json
 from .pick_place import format_table, summarize
+from .view import add_view_options, serve
 
 __all__ = ["HELP", "add_arguments", "run"]
 
-HELP = "Run a short pick-and-place cell with our controller; table, plots and a GIF."
-_FPS = 12.5
+HELP = "Run a short pick-and-place cell with our controller; table, plots, MP4, GIF, replay."
+_FPS = 12.5  # frames per second of simulated time, in the MP4 and the GIF
+_GIF_WIDTH = 400
 
 
-class _GifRecorder:
-    """Renders every ``every``-th control period; gives up (with a note) if GL is missing."""
+def camera_spec(text: str):
+    """``--camera``: a camera name of the model, or ``AZ,EL,DIST`` (deg, deg, m)."""
+    parts = text.split(",")
+    if len(parts) == 1:
+        return text
+    try:
+        azimuth, elevation, distance = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a camera name or AZ,EL,DIST (three numbers), got {text!r}"
+        ) from None
+    if not distance > 0.0:
+        raise argparse.ArgumentTypeError(f"DIST must be positive, got {distance:g}")
+    return (azimuth, elevation, distance)
 
-    def __init__(self, every: int, width: int = 400, height: int = 300):
-        self.every, self.width, self.height = every, width, height
-        self.frames, self.problem, self._renderer, self._k = [], None, None, 0
+
+def size_spec(text: str) -> tuple[int, int]:
+    """``--size WxH`` in pixels."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WxH, e.g. 640x480, got {text!r}") from None
+    if width < 16 or height < 16:
+        raise argparse.ArgumentTypeError(f"WxH must be at least 16x16, got {text!r}")
+    return width, height
+
+
+class _Frames:
+    """Renders every ``every``-th control period: streams it into ``mp4`` (a path or None)
+    and keeps a copy ``_GIF_WIDTH`` pixels wide for the GIF (``gif``); gives up, with the
+    reason in :attr:`problem`, where headless GL is missing."""
+
+    def __init__(self, every: int, size, camera, mp4, gif: bool):
+        self.every, self.size, self.camera, self.gif = every, size, camera, gif
+        self.mp4 = None if mp4 is None else Mp4Writer(mp4, fps=_FPS)
+        self.gif_frames, self.problem, self._renderer, self._k = [], None, None, 0
 
     def __call__(self, plant) -> None:
         self._k += 1
@@ -33,15 +69,33 @@ class _GifRecorder:
             return
         if self._renderer is None:
             try:
-                self._renderer = Renderer(plant.model, self.width, self.height, camera=CAMERA)
+                self._renderer = Renderer(plant.model, *self.size, camera=self.camera)
             except RenderError as exc:
                 self.problem = str(exc)
                 return
-        self.frames.append(self._renderer.render(plant.data))
+        frame = self._renderer.render(plant.data)
+        if self.mp4 is not None:
+            self.mp4.append(frame)
+        if self.gif:
+            self.gif_frames.append(_gif_frame(frame))
 
-    def close(self) -> None:
+    def close(self) -> list:
+        """Finish the files; returns those written."""
         if self._renderer is not None:
             self._renderer.close()
+        return [] if self.mp4 is None or self.mp4.frames == 0 else [self.mp4.close()]
+
+
+def _gif_frame(frame):
+    """``frame`` scaled to ``_GIF_WIDTH`` pixels wide (the GIF stays small)."""
+    import numpy as np
+    from PIL import Image
+
+    height, width = frame.shape[:2]
+    if width == _GIF_WIDTH:
+        return frame
+    size = (_GIF_WIDTH, max(1, round(height * _GIF_WIDTH / width)))
+    return np.asarray(Image.fromarray(frame).resize(size, Image.Resampling.LANCZOS))
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,8 +103,60 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the cell")
     parser.add_argument("--objects", type=int, default=3, metavar="K", help="boxes (1-4)")
     parser.add_argument("--no-gif", action="store_true", help="skip the rendered GIF")
+    parser.add_argument("--no-video", action="store_true", help="skip the rendered MP4")
+    parser.add_argument(
+        "--camera",
+        type=camera_spec,
+        default=CAMERA,
+        metavar="SPEC",
+        help=f"camera of the MP4 and GIF: a camera of the model (default {CAMERA!r}) or"
+        " AZ,EL,DIST (azimuth deg, elevation deg, distance m) around the scene's centre",
+    )
+    parser.add_argument(
+        "--size", type=size_spec, default=(640, 480), metavar="WxH", help="MP4 size (640x480)"
+    )
+    parser.add_argument(
+        "--view",
+        action="store_true",
+        help="watch the run: MuJoCo's viewer where a display exists, else the browser view",
+    )
+    add_view_options(parser)
     add_plant(parser)
     add_output(parser, "out/demo")
+
+
+def _has_display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+class _LiveViewer:
+    """MuJoCo's passive viewer following the plant at real time (``--view`` with a display)."""
+
+    def __init__(self, every: int):
+        self.every, self._viewer, self._k, self._wall = every, None, 0, 0.0
+
+    def __call__(self, plant) -> None:
+        import mujoco.viewer
+
+        self._k += 1
+        if self._k % self.every:
+            return
+        if self._viewer is None:
+            self._viewer, self._wall = mujoco.viewer.launch_passive(plant.model, plant.data), 0.0
+        self._viewer.sync()
+        ahead = self._wall + self.every * plant.dt - time.perf_counter()
+        time.sleep(max(0.0, ahead))
+        self._wall = time.perf_counter()
+
+    def wait(self) -> None:
+        """Keep the window until it is closed."""
+        while self._viewer is not None and self._viewer.is_running():
+            time.sleep(0.1)
+
+
+def _callbacks(*callbacks):
+    active = [c for c in callbacks if c is not None]
+    return lambda plant: [c(plant) for c in active]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -58,32 +164,62 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--objects must be in 1..4, got {args.objects}")
     out = output_dir(args.out)
     robot = robot_named(args.robot)
-    gif = None if args.no_gif else _GifRecorder(every=round(1.0 / (_FPS * 0.002)))
+    every = round(1.0 / (_FPS * 0.002))  # control periods of the plant (dt 2 ms) per frame
+    mp4 = None if args.no_video else out / "pick_place.mp4"
+    frames = None
+    if mp4 is not None or not args.no_gif:
+        frames = _Frames(every, args.size, args.camera, mp4, gif=not args.no_gif)
+    recorder = Recorder()
+    live = _LiveViewer(every) if args.view and _has_display() else None
     t0 = time.perf_counter()
     result = run_pick_place(
-        args.seed, "spherify", robot, args.objects, trace=True, on_step=gif, kind=args.plant
+        args.seed,
+        "spherify",
+        robot,
+        args.objects,
+        trace=True,
+        on_step=_callbacks(recorder, frames, live),
+        kind=args.plant,
     )
     wall = time.perf_counter() - t0
     row = result.as_dict()
     summary = summarize([row])
+    title = f"{row['controller']}, seed {args.seed}"
+    recording = recorder.recording(
+        controller=row["controller"], seed=args.seed, plant=args.plant.spec
+    )
     files = [
-        plot_run(result.trace, robot, out / "run.png", f"{row['controller']}, seed {args.seed}")
+        plot_run(result.trace, robot, out / "run.png", title),
+        save(out / "run.npz", recording),
     ]
     note = ""
-    if gif is not None:
-        gif.close()
-        if gif.frames:
-            files.append(write_gif(out / "pick_place.gif", gif.frames, fps=_FPS))
-        else:
-            note = f"no GIF: {gif.problem}"
+    if frames is not None:
+        files += frames.close()
+        if frames.gif_frames:
+            files.append(write_gif(out / "pick_place.gif", frames.gif_frames, fps=_FPS))
+        if frames.problem:
+            note = f"no MP4 or GIF: {frames.problem}"
     files.append(out / "demo.json")
     text = write_json(
         {"plant": args.plant.spec, "runs": [row], "summary": summary}, out / "demo.json"
     )
     if args.json:
         print(text)
-        return 0 if row["success"] else 1
-    print(format_table(summary, plant=args.plant.spec))
+    else:
+        _print_run(row, summary, result, wall, args.plant.spec)
+        if note:
+            print(note)
+        print("wrote " + ", ".join(str(f) for f in files))
+    if live is not None:
+        live.wait()
+    elif args.view:
+        print("no display for MuJoCo's viewer (DISPLAY and WAYLAND_DISPLAY unset): browser view")
+        serve(recording, args.port, not args.no_browser)
+    return 0 if row["success"] else 1
+
+
+def _print_run(row: dict, summary: dict, result, wall: float, plant: str) -> None:
+    print(format_table(summary, plant=plant))
     print()
     for obj in row["objects"]:
         print(
@@ -94,7 +230,3 @@ def run(args: argparse.Namespace) -> int:
         f"\nsimulated {result.cycle_time_s:.1f} s in {wall:.1f} s"
         f" ({result.cycle_time_s / wall:.1f}x real time)"
     )
-    if note:
-        print(note)
-    print("wrote " + ", ".join(str(f) for f in files))
-    return 0 if row["success"] else 1

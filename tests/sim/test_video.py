@@ -92,3 +92,43 @@ def test_bad_input_is_a_value_error(tmp_path):
         video.write_mp4(tmp_path / "a.mp4", [np.zeros((8, 8), np.uint8)])
     with pytest.raises(ValueError, match="gif or .mp4"):
         video.write_video(tmp_path / "a.avi", _frames(2, 16, 16))
+
+
+def test_demo_writes_its_mp4_and_recording_with_no_ffmpeg_on_path(tmp_path):
+    # spherify demo in a process with an empty PATH: the MP4 (bundled ffmpeg) beside the
+    # GIF, and run.npz whose margins agree with the run's metrics (every control period).
+    import json
+
+    from spherify.sim.recording import load
+
+    bare = tmp_path / "bin"
+    bare.mkdir()
+    out = tmp_path / "demo"
+    argv = ["demo", "--objects", "1", "--size", "160x120", "--camera", "135,-30,2.8"]
+    code = (
+        f"from spherify.sim.cli import main; raise SystemExit(main({argv + ['--out', str(out)]}))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        env={**os.environ, "PATH": str(bare)},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    if "no MP4 or GIF: " in proc.stdout:
+        pytest.skip(proc.stdout.split("no MP4 or GIF: ")[1].splitlines()[0])  # no headless GL
+    run = json.loads((out / "demo.json").read_text())["runs"][0]
+    meta, frames = _decode(out / "pick_place.mp4")
+    assert meta["codec"] == "h264" and meta["size"] == (160, 120)
+    assert abs(len(frames) - 12.5 * run["cycle_time_s"]) <= 2
+    assert np.std(frames[len(frames) // 2]) > 10.0  # a picture, not a blank frame
+    assert (out / "pick_place.gif").stat().st_size > 0
+    rec = load(out / "run.npz")
+    assert rec.meta["controller"] == run["controller"] and rec.meta["seed"] == 0
+    assert abs(rec.t[-1] - run["cycle_time_s"]) < 0.05 and rec.fps == pytest.approx(25.0)
+    lowest = np.abs(rec.distances).min(axis=0)
+    for name, key, factor in (("elbow", "elbow_deg", 180 / np.pi), ("shoulder", "shoulder_m", 1)):
+        sampled = lowest[rec.set_names.index(name)] * factor
+        # sampled at 25 frames/s: never below the minimum over every period, and close to it
+        assert run["min_margins"][key] - 1e-6 <= sampled <= run["min_margins"][key] * 1.02 + 1e-3
