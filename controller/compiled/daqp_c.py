@@ -69,19 +69,45 @@ class DaqpBuffers:
 
     def __init__(self, n: int, m: int):
         self.n, self.m = n, m
-        self.floats = np.zeros(n * n + n + m * n + 2 * (n + m) + n + (n + m))
-        self.ints = np.zeros(_INTS + (n + m + 1) // 2, dtype=np.int64)
-        H, f, G, bu, bl, x, lam = _views(self.floats, n, m)
+        floats, ints = np.zeros(self.float_size(n, m)), np.zeros(self.int_size(n, m), np.int64)
+        bu, bl = _views(floats, n, m)[3:5]
         bu[n:], bl[n:] = 1e20, -1e20  # rows off (controller.qp.base.INF)
-        problem, result = self.ints[:_PROBLEM_WORDS], self.ints[_RESULT_AT:_FLAGS_AT]
+        self._finalizer = None
+        self._bind(floats, ints, np.zeros(_WORKSPACE_WORDS, dtype=np.int64))
+
+    @staticmethod
+    def float_size(n: int, m: int) -> int:
+        return n * n + n + m * n + 2 * (n + m) + n + (n + m)
+
+    @staticmethod
+    def int_size(n: int, m: int) -> int:
+        return _INTS + (n + m + 1) // 2
+
+    WORK_SIZE = _WORKSPACE_WORDS
+
+    def _bind(self, floats, ints, work) -> None:
+        """Use ``floats``, ``ints``, ``work`` (contents in place) as the buffers."""
+        n, m = self.n, self.m
+        self.floats, self.ints, self.work = floats, ints, work
+        H, f, G, bu, bl, x, lam = _views(floats, n, m)
+        problem, result = ints[:_PROBLEM_WORDS], ints[_RESULT_AT:_FLAGS_AT]
         words = problem.view(np.int32)
         words[0], words[1], words[2] = n, n + m, n
-        sense = self.ints[_INTS:].view(np.int32)
+        sense = ints[_INTS:].view(np.int32)
         for k, arr in enumerate((H, f, G, bu, bl, sense)):
             problem[2 + k] = arr.ctypes.data
         result[0], result[1] = x.ctypes.data, lam.ctypes.data
-        self.work = np.zeros(_WORKSPACE_WORDS, dtype=np.int64)
-        weakref.finalize(self, _free, self.work, self.ints)
+        self._finalizer = weakref.finalize(self, _free, work, ints)
+
+    def move_to(self, floats, ints, work) -> None:
+        """Copy the buffers into ``floats``, ``ints``, ``work`` (contiguous views of the
+        same sizes, e.g. rows of a batch's arrays) and use those; before the first solve
+        only (daqp's workspace keeps pointers)."""
+        if self.ints[_FLAGS_AT]:
+            raise ValueError("a QP that daqp has set up cannot move")
+        floats[:], ints[:], work[:] = self.floats, self.ints, self.work
+        self._finalizer.detach()
+        self._bind(floats, ints, work)
 
     def views(self) -> tuple:
         """``(H, f, G, bu, bl, x, lam)``: views into :attr:`floats`."""

@@ -67,9 +67,11 @@ def _set_row(spec) -> list:
 
 
 class CompiledStep:
-    """The compiled step of the controller ``ctl`` (see :func:`unsupported`)."""
+    """The compiled step of the controller ``ctl`` (see :func:`unsupported`); ``attach``:
+    the controller's barriers read their sides from it (False: a detached copy, as
+    :class:`.phases.Phases` uses)."""
 
-    def __init__(self, ctl):
+    def __init__(self, ctl, attach: bool = True):
         reason = unsupported(ctl)
         if reason is not None:
             raise ValueError(reason)
@@ -84,14 +86,31 @@ class CompiledStep:
         self.O = np.zeros(4 * n + L.OUT_SCALARS)
         self.W = np.zeros(L.scratch_size(n, self.ms))
         self.qp = DaqpBuffers(n, barriers.m)
-        self._qp_floats = self.qp.floats
-        self._G, self._bu, self._bl = self.qp.views()[2:5]
-        self._flags = self.S[2 * n + 2 * self.ms :]
         self._stepped = False
-        barriers.held = lambda: self.sides
+        if attach:
+            barriers.held = lambda: self.sides
+        self._bind()
         self.update_parameters()
+
+    ARRAYS = ("S", "P", "JP", "SP", "O", "W")
+
+    def _bind(self) -> None:
+        """The views and argument tuples of the current arrays."""
+        n, ms = self.n, self.ms
+        self._G, self._bu, self._bl = self.qp.views()[2:5]
+        self._flags = self.S[2 * n + 2 * ms :]
         self._arrays = (self.S, self.P, self.JP, self.SP, self.O, self.W)
         self._qp_arrays = (self.qp.floats, self.qp.ints, self.qp.work)
+
+    def move_to(self, arrays: dict, qp_floats, qp_ints, qp_work) -> None:
+        """Keep the state, parameters and QP in the given arrays (views of the same shapes,
+        e.g. rows of a batch's stacked arrays: :class:`.batch.BatchController`), copied
+        there; before the first step only."""
+        for name in self.ARRAYS:
+            arrays[name][...] = getattr(self, name)
+            setattr(self, name, arrays[name])
+        self.qp.move_to(qp_floats, qp_ints, qp_work)
+        self._bind()
 
     def update_parameters(self) -> None:
         """Read the parameters from the controller (after ``set_speed_scale``)."""
@@ -191,7 +210,7 @@ class CompiledStep:
     def step(self, q, target, qd_measured=None, twist=None) -> np.ndarray:
         """``SingularityAwareController.step`` (same arguments, same command)."""
         n, qa = self.n, q
-        if not (type(q) is np.ndarray and q.dtype is _F64 and q.shape == (n,)):
+        if not (type(q) is np.ndarray and q.dtype == _F64 and q.shape == (n,)):
             qa = self._array(q, (n,))
         if qd_measured is None:
             qdm, has_qdm = qa, False
@@ -199,7 +218,7 @@ class CompiledStep:
             qdm, has_qdm = self._array(qd_measured, (n,)), True
         if self._flags[L.F_STOPPING] != 0.0:
             T, tw, has_tw = _IDENTITY, _NO_TWIST, False
-        elif type(target) is np.ndarray and target.dtype is _F64 and target.shape == (4, 4):
+        elif type(target) is np.ndarray and target.dtype == _F64 and target.shape == (4, 4):
             T, tw, has_tw = target, _NO_TWIST, twist is not None
             if has_tw:
                 tw = self._array(twist, (6,))

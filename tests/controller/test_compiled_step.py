@@ -316,3 +316,77 @@ def test_controller_suite_on_the_python_path():
     args += [str(here.parent), f"--ignore={here}"]
     result = subprocess.run(args, env=env, capture_output=True, text=True, timeout=1500)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+
+
+def test_batch_controller_steps_every_arm_as_alone():
+    """Five UR5e arms in one call: each arm's commands and status equal a Python
+    controller's stepped alone (to 1e-12), over 300 steps from different starts; a bad
+    configuration names its arm."""
+    from spherify.controller.compiled.batch import BatchController
+
+    robot, N = models.ROBOTS["ur5e"], 5
+    rng = np.random.default_rng(5)
+    batch = BatchController(robot, N, DT, controller.ControllerConfig(task="decoupled"))
+    alone = [
+        controller.SingularityAwareController(
+            robot, DT, controller.ControllerConfig(task="decoupled"), hot_path="python"
+        )
+        for _ in range(N)
+    ]
+    Q = nominal(robot) + rng.normal(0.0, 0.3, (N, 6))
+    targets = np.array([fk(robot, q + rng.normal(0.0, 0.4, 6)) for q in Q])
+    for k in range(300):
+        if k == 150:
+            batch.arms[2].stop()
+            alone[2].stop()
+        out = batch.step(Q, targets)
+        ref = np.array([c.step(q, T) for c, q, T in zip(alone, Q, targets)])
+        assert np.abs(out - ref).max() <= TOL
+        for arm, c in zip(batch.arms, alone):
+            assert_same_status(arm.status, c.status)
+        Q = Q + ref * DT
+    assert batch.arms[2].status.code == "stopped"
+    Q[3, 2] = 10.0
+    with pytest.raises(ValueError, match="arm 3: q is outside the joint limits"):
+        batch.step(Q, targets)
+    with pytest.raises(ValueError, match="targets"):
+        batch.step(Q, targets[:2])
+
+
+def test_phase_kernels_reproduce_the_python_pieces():
+    """The phases on their own (task, objective, rows, QP, check) give what the Python
+    pieces give at the same state: the Jacobian and -v_des, H and f, the box and the rows,
+    daqp's solution through its Python binding, the acceptance."""
+    import daqp
+
+    from spherify.controller.compiled.phases import Phases
+
+    robot = models.ROBOTS["ur10e"]
+    fast = controller.SingularityAwareController(robot, DT)
+    ref = controller.SingularityAwareController(robot, DT, hot_path="python")
+    q = nominal(robot)
+    q[4] = math.radians(6.0)  # near the wrist threshold: its row is on
+    T = fk(robot, nominal(robot))
+    for _ in range(5):
+        fast.step(q, T)
+        ref.step(q, T)
+    phases = Phases(fast)
+    neg_v, J = phases.task(q, T)
+    ref_neg_v, ref_J, _ = ref.task.evaluate(q.tolist(), (T[:3, 3], T[:3, :3].ravel(), None))
+    assert np.array_equal(J.ravel(), ref_J) and np.array_equal(neg_v, ref_neg_v)
+    H, f = phases.objective()
+    ref_H, ref_f = ref._objective(list(ref_J), ref_neg_v, q.tolist())
+    assert np.array_equal(H, ref_H) and np.array_equal(f, ref_f)
+    lo, hi, G, h = phases.rows(q)
+    qd_prev = ref._qd_prev
+    ref_lo, ref_hi = ref.bounds.compute(q.tolist(), qd_prev, q.tolist())
+    rows = ref.barriers.rows(q.tolist(), qd_prev, ref._task_velocity, ref_lo, ref_hi, q.tolist())
+    assert np.array_equal(lo, ref_lo) and np.array_equal(hi, ref_hi)
+    assert np.array_equal(G, rows.G) and np.array_equal(h, rows.h) and h[1] < 1e19
+    assert phases.qp() == 1
+    x, _, flag, _ = daqp.solve(
+        H.copy(), f.copy(), G.copy(), np.r_[hi, h], np.r_[lo, [-1e20] * len(h)],
+        np.zeros(6 + len(h), dtype=np.intc),
+    )  # fmt: skip
+    assert flag == 1 and np.abs(phases.x - x).max() <= TOL
+    assert phases.check() == (ref._accept(phases.x.copy(), ref_lo, ref_hi) is not None)
