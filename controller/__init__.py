@@ -3,7 +3,9 @@
 One controller for every arm (:class:`SingularityAwareController`); its barrier rows come
 from the singular sets of the arm's family (:mod:`controller.barriers`), its objective from
 task objects (:mod:`controller.tasks`). ``spherify.controller.mink`` (the barriers as mink
-limits) needs the ``[mink]`` extra and is not imported here.
+limits) needs the ``[mink]`` extra and is not imported here. The compiled hot path
+(:mod:`controller.compiled`, the ``[fast]`` extra) serves the step where it can
+(``ctl.hot_path``); :class:`BatchController` steps many arms in one compiled call.
 """
 
 from .barriers import BarrierSet, Constraint
@@ -22,4 +24,21 @@ __all__ = [
     "as_target",
     "BarrierSet",
     "Constraint",
+    "BatchController",
 ]
+
+
+def __getattr__(name: str):
+    if name == "BatchController":  # compiled code: imported on first use
+        from spherify._jit import AVAILABLE
+        from spherify.errors import MissingExtraError
+
+        if not AVAILABLE:
+            raise MissingExtraError(
+                "BatchController needs numba: pip install 'spherify[fast]' "
+                "(and SPHERIFY_NO_JIT unset)"
+            )
+        from .compiled.batch import BatchController
+
+        return BatchController
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

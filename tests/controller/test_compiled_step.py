@@ -322,11 +322,9 @@ def test_batch_controller_steps_every_arm_as_alone():
     """Five UR5e arms in one call: each arm's commands and status equal a Python
     controller's stepped alone (to 1e-12), over 300 steps from different starts; a bad
     configuration names its arm."""
-    from spherify.controller.compiled.batch import BatchController
-
     robot, N = models.ROBOTS["ur5e"], 5
     rng = np.random.default_rng(5)
-    batch = BatchController(robot, N, DT, controller.ControllerConfig(task="decoupled"))
+    batch = controller.BatchController(robot, N, DT, controller.ControllerConfig(task="decoupled"))
     alone = [
         controller.SingularityAwareController(
             robot, DT, controller.ControllerConfig(task="decoupled"), hot_path="python"
