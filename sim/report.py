@@ -178,7 +178,14 @@ def _html_group(robot: str, plant: str, summary: dict, figure: Path) -> str:
 
 def _html_page(directory: Path, status: str, sections: list[str], errors: list[dict]) -> str:
     """The page: status, every group, the runs with an error, the videos under DIR."""
-    parts = [f"<p>{html.escape(status)} (from {RESULTS}).</p>", *sections]
+    legend = (
+        "success: runs with every box within 1 cm and 5 deg of its target; band steps: control"
+        " steps inside a singularity band (on the plant's true q); limit viol.: steps with a"
+        " command beyond a speed or acceleration limit or q beyond a joint limit; min margins:"
+        " deg or m; sigma: smallest singular value of MuJoCo's TCP Jacobian; p50/p99: the"
+        " controller's step latency (median over runs)."
+    )
+    parts = [f"<p>{html.escape(status)} (from {RESULTS}).</p>", f"<p>{legend}</p>", *sections]
     if errors:
         items = "".join(
             f"<li><code>{html.escape(r['key'])}</code>: {html.escape(r['error'])}</li>"
