@@ -234,7 +234,8 @@ def run(args: argparse.Namespace) -> int:
     }
     targets = _targets(rows, first_call)
     if args.json:
-        print(json.dumps({**info, "rows": rows, "first_call": first_call, "targets": targets}))
+        out = {**info, "rows": rows, "first_call": first_call, "targets": targets}
+        print(json.dumps(out, indent=2))
         return 0
     _print_table(info, rows, first_call, targets)
     return 0
