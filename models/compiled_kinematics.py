@@ -245,14 +245,19 @@ def _ur_ik_pose(T, lengths, q6_free, tol, q, valid):
 
 
 @jit
-def ur_ik_batch(T, lengths, q6_free, tol):
-    """``ik.solve_batch`` of checked poses ``T`` (N, 4, 4): ``(q (N, 8, 6), valid (N, 8))``."""
+def ur_ik_batch(T, lengths, q6_free, tol, pose_tol):
+    """``ik.solve_batch`` of the transforms ``T`` (N, 4, 4): ``(q (N, 8, 6), valid (N, 8),
+    bad)``, ``bad`` the index of the first that is not a pose within ``pose_tol`` (then
+    nothing is solved) or -1."""
     N = T.shape[0]
     q = np.empty((N, 8, 6))
     valid = np.empty((N, 8), dtype=np.bool_)
+    bad = pose_error_index(T, pose_tol)
+    if bad >= 0:
+        return q, valid, bad
     for j in range(N):
         _ur_ik_pose(T[j], lengths, q6_free, tol, q[j], valid[j])
-    return q, valid
+    return q, valid, bad
 
 
 @jit

@@ -109,15 +109,11 @@ def _wrap(x):
     return x - _TWO_PI * np.ceil((x - math.pi) / _TWO_PI)
 
 
-def _as_poses(poses) -> np.ndarray:
-    """``poses`` as C-contiguous (N, 4, 4) transforms passing :func:`as_pose`."""
+def _pose_stack(poses) -> np.ndarray:
+    """``poses`` as a C-contiguous float (N, 4, 4) array (its shape checked, not its poses)."""
     arr = np.ascontiguousarray(poses, dtype=float)
     if arr.ndim != 3 or arr.shape[1:] != (4, 4):
         raise ValueError(f"poses must have shape (N, 4, 4), got {arr.shape}")
-    i = _kernels.pose_error_index(arr, _POSE_TOL) if _COMPILED else _first_bad_pose(arr)
-    if i >= 0:
-        as_pose(arr[i], name=f"poses[{i}]", tol=_POSE_TOL)
-        raise ValueError(f"poses[{i}] is not a valid pose")
     return arr
 
 
@@ -233,11 +229,19 @@ def _lengths(robot: RobotParams) -> np.ndarray:
     return np.array((d[0], a[1], a[2], d[3], d[4], d[5]))
 
 
-def _solve_poses(T: np.ndarray, robot: RobotParams, q6_free: float, tol: float):
-    """:func:`_solve` of checked poses ``T`` (N, 4, 4), compiled where available."""
+def _solve_checked(T: np.ndarray, robot: RobotParams, q6_free: float, tol: float, name):
+    """:func:`_solve` of the transforms ``T`` (N, 4, 4), C-contiguous, each checked as
+    :func:`as_pose` does (compiled: in the same kernel call); ``name(i)`` names transform i
+    in the ValueError of the first that is not a pose."""
     if _COMPILED:
-        return _kernels.ur_ik_batch(T, _lengths(robot), q6_free, tol)
-    return _solve(T, robot, q6_free, tol)
+        q, valid, bad = _kernels.ur_ik_batch(T, _lengths(robot), q6_free, tol, _POSE_TOL)
+    else:
+        bad = _first_bad_pose(T)
+        q, valid = _solve(T, robot, q6_free, tol) if bad < 0 else (None, None)
+    if bad >= 0:
+        as_pose(T[bad], name=name(bad), tol=_POSE_TOL)
+        raise ValueError(f"{name(bad)} is not a valid pose")
+    return q, valid
 
 
 def _family_name(robot) -> str:
@@ -268,7 +272,8 @@ def solve_batch(
     ``valid`` False. Coinciding branches (singular poses) are all kept.
     """
     _check(robot, q6_free, tol)
-    return _solve_poses(_as_poses(poses), robot, float(q6_free), float(tol))
+    T = _pose_stack(poses)
+    return _solve_checked(T, robot, float(q6_free), float(tol), lambda i: f"poses[{i}]")
 
 
 def _distinct(pose, robot: RobotParams, q6_free: float, tol: float):
@@ -330,8 +335,11 @@ def solve_branch(
     if branch not in BRANCHES:
         raise ValueError(f"shoulder, elbow and wrist must each be +1 or -1, got {branch}")
     _check(robot, q6_free, tol)
-    T = as_pose(pose, tol=_POSE_TOL)[None]
-    q, valid = _solve_poses(np.ascontiguousarray(T), robot, float(q6_free), float(tol))
+    T = np.asarray(pose, dtype=float)
+    if T.shape != (4, 4):
+        as_pose(T, tol=_POSE_TOL)  # raises, naming the shape
+    T = np.ascontiguousarray(T)[None]
+    q, valid = _solve_checked(T, robot, float(q6_free), float(tol), lambda i: "pose")
     j = BRANCHES.index(branch)
     return q[0, j] if valid[0, j] else None
 

@@ -248,7 +248,8 @@ def _bad_poses():
 def test_bad_poses_raise_like_reference(reference, index):
     pose = _bad_poses()[index]
     batch = np.stack([np.eye(4)] * 3 + [pose]) if pose.shape == (4, 4) else pose[None]
-    for fn, arg in ((ik.solve, pose), (ik.solve_labelled, pose), (ik.solve_batch, batch)):
+    single = (ik.solve, ik.solve_labelled, ik.solve_branch)
+    for fn, arg in [*((fn, pose) for fn in single), (ik.solve_batch, batch)]:
         with pytest.raises(ValueError) as compiled:
             fn(arg)
         with pytest.raises(ValueError) as ref:
@@ -275,7 +276,7 @@ def test_kernels_as_python_match_the_compiled_kernels(rng):
     robot = models.UR10E
     T = models.DHModel(robot).fk(random_configs(rng, robot, 30))
     lengths = ik._lengths(robot)
-    q, valid = ck.ur_ik_batch(T, lengths, 0.0, ik.DEFAULT_TOL)
-    q_py, valid_py = ck.ur_ik_batch.py_func(T, lengths, 0.0, ik.DEFAULT_TOL)
-    assert np.array_equal(valid, valid_py)
+    q, valid, bad = ck.ur_ik_batch(T, lengths, 0.0, ik.DEFAULT_TOL, 1e-6)
+    q_py, valid_py, bad_py = ck.ur_ik_batch.py_func(T, lengths, 0.0, ik.DEFAULT_TOL, 1e-6)
+    assert bad == bad_py == -1 and np.array_equal(valid, valid_py)
     _assert_same_solutions(q, q_py, robot, T[:, None])
