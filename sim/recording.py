@@ -28,7 +28,7 @@ FORMAT = 1
 
 @dataclass(frozen=True)
 class Geoms:
-    """The visible geoms of a model, in MuJoCo's conventions: ``type`` (mjtGeom), ``body``
+    """The visible geoms and sites of a model, in MuJoCo's conventions: ``type`` (mjtGeom), ``body``
     (index into the recording's bodies), ``size`` (MuJoCo's size triple, m), ``pos`` (m)
     and ``quat`` (w, x, y, z) in the body's frame, ``rgba`` in [0, 1], and for mesh geoms
     ``mesh`` (first vertex, vertex count, first face, face count; -1 otherwise) into
@@ -97,19 +97,41 @@ def singular_distances(robot: RobotParams, q: np.ndarray):
     return distances, tuple(s.name for s in sets), tuple(s.unit for s in sets), bands
 
 
-def _model_geoms(model) -> Geoms:
-    """The geoms MuJoCo draws by default (groups 0-2, not transparent) of ``model``."""
+def _visible(model, kind: str):
+    """Per geom or site (``kind``) of ``model``: names, columns of :class:`Geoms` (meshes
+    aside) and whether MuJoCo draws it by default (groups 0-2, not transparent)."""
     import mujoco
 
-    rgba = np.array(model.geom_rgba, dtype=float)
-    has_mat = model.geom_matid >= 0
-    rgba[has_mat] = model.mat_rgba[model.geom_matid[has_mat]]
-    keep = (
-        (model.geom_group < 3)
-        & (rgba[:, 3] > 0.0)
-        & (model.geom_type != mujoco.mjtGeom.mjGEOM_HFIELD)
-    )
-    mesh = np.full((model.ngeom, 4), -1, dtype=np.int64)
+    def get(field: str):
+        return getattr(model, f"{kind}_{field}")
+
+    count = model.ngeom if kind == "geom" else model.nsite
+    obj = mujoco.mjtObj.mjOBJ_GEOM if kind == "geom" else mujoco.mjtObj.mjOBJ_SITE
+    rgba = np.array(get("rgba"), dtype=float)
+    has_mat = get("matid") >= 0
+    rgba[has_mat] = model.mat_rgba[get("matid")[has_mat]]
+    names = [mujoco.mj_id2name(model, obj, i) or f"{kind}{i}" for i in range(count)]
+    kinds = np.array(get("type"), dtype=np.int64)
+    shown = (get("group") < 3) & (rgba[:, 3] > 0.0) & (kinds != mujoco.mjtGeom.mjGEOM_HFIELD)
+    columns = {
+        "name": np.array(names, dtype=str).reshape(count),
+        "type": kinds,
+        "body": np.array(get("bodyid"), dtype=np.int64),
+        "size": np.array(get("size"), dtype=float).reshape(count, 3),
+        "pos": np.array(get("pos"), dtype=float).reshape(count, 3),
+        "quat": np.array(get("quat"), dtype=float).reshape(count, 4),
+        "rgba": rgba.reshape(count, 4),
+    }
+    return columns, shown
+
+
+def _model_geoms(model) -> Geoms:
+    """The geoms and sites (the cell's place targets) MuJoCo draws by default of ``model``."""
+    import mujoco
+
+    geoms, geoms_shown = _visible(model, "geom")
+    sites, sites_shown = _visible(model, "site")
+    mesh = np.full((model.ngeom + model.nsite, 4), -1, dtype=np.int64)
     for g in np.flatnonzero(model.geom_type == mujoco.mjtGeom.mjGEOM_MESH):
         m = model.geom_dataid[g]
         mesh[g] = (
@@ -118,22 +140,12 @@ def _model_geoms(model) -> Geoms:
             model.mesh_faceadr[m],
             model.mesh_facenum[m],
         )
-    names = [
-        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
-        for g in range(model.ngeom)
-    ]
     return Geoms(
-        name=np.array(names),
-        type=np.array(model.geom_type, dtype=np.int64),
-        body=np.array(model.geom_bodyid, dtype=np.int64),
-        size=np.array(model.geom_size, dtype=float),
-        pos=np.array(model.geom_pos, dtype=float),
-        quat=np.array(model.geom_quat, dtype=float),
-        rgba=rgba,
+        **{k: np.concatenate([geoms[k], sites[k]]) for k in geoms},
         mesh=mesh,
         mesh_vert=np.array(model.mesh_vert, dtype=np.float32).reshape(-1, 3),
         mesh_face=np.array(model.mesh_face, dtype=np.int64).reshape(-1, 3),
-    ).select(keep)
+    ).select(np.concatenate([geoms_shown, sites_shown]))
 
 
 class Recorder:

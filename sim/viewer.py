@@ -108,6 +108,7 @@ class RunViewer:
                 vertices,
                 faces,
                 color=_hex(g.rgba[i]),
+                opacity=float(g.rgba[i][3]) if g.rgba[i][3] < 1.0 else None,
                 flat_shading=kind == BOX,
                 side="double",
                 **pose,
@@ -207,7 +208,7 @@ class RunViewer:
         return int(np.clip(np.searchsorted(t_rec, t - 0.5 / self.recording.fps), 0, t_rec.size - 1))
 
     def show(self, frame: int) -> None:
-        """Put the bodies and the plots' time markers at ``frame`` (0 .. frames - 1)."""
+        """Put the bodies, the plots' time markers and the slider at ``frame``."""
         frame = int(np.clip(frame, 0, self.recording.frames - 1))
         if frame == self.frame:
             return
@@ -218,6 +219,7 @@ class RunViewer:
                 handle.wxyz = rec.body_quat[frame, b]
             for handle, idx, factor, bands in self._plots:
                 handle.data = self._plot_data(idx, factor, bands, frame)
+            self._slider.value = float(rec.t[frame])
 
     def toggle(self) -> None:
         """Play from the shown frame (from the start at the end), or pause."""
@@ -235,7 +237,6 @@ class RunViewer:
                 self.toggle()
                 continue
             self.show(self.frame + 1)
-            self._slider.value = float(self.recording.t[self.frame])
 
     def close(self) -> None:
         """Stop playing and stop the server."""

@@ -106,6 +106,8 @@ _MESH_MJCF = """
       <geom name="solid" type="mesh" mesh="tet" material="steel"/>
       <geom name="hidden" type="sphere" size="0.1" group="3"/>
       <geom name="clear" type="box" size="0.1 0.1 0.1" rgba="1 0 0 0"/>
+      <site name="mark" type="box" size="0.05 0.05 0.002" rgba="0.2 0.8 0.3 0.8"/>
+      <site name="frame" group="4"/>
     </body>
   </worldbody>
 </mujoco>
@@ -115,7 +117,10 @@ _MESH_MJCF = """
 def test_geoms_are_what_mujoco_draws_with_their_meshes_and_materials():
     model = mujoco.MjModel.from_xml_string(_MESH_MJCF)
     geoms = recording._model_geoms(model)
-    assert geoms.name.tolist() == ["solid"]  # group 3 and transparent geoms are not drawn
+    # group 3 and transparent geoms are not drawn, sites in groups 0-2 are (the targets)
+    assert geoms.name.tolist() == ["solid", "mark"]
+    assert geoms.type[1] == mujoco.mjtGeom.mjGEOM_BOX and tuple(geoms.mesh[1]) == (-1,) * 4
+    np.testing.assert_allclose(geoms.rgba[1], (0.2, 0.8, 0.3, 0.8), atol=1e-6)
     np.testing.assert_allclose(geoms.rgba[0], (0.2, 0.4, 0.6, 1.0), atol=1e-6)
     v0, nv, f0, nf = geoms.mesh[0]
     assert (nv, nf) == (4, 4)
