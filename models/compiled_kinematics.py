@@ -30,8 +30,6 @@ __all__ = [
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
-#: Solutions closer than this (rad, every joint, modulo 2 pi) are one (``ik._SAME_TOL``).
-_SAME_TOL = 1e-9
 
 
 # -- DH chains ------------------------------------------------------------------------------
@@ -182,7 +180,8 @@ def _q6_in_reach(q6, ax, ay, bx, by, px, py, a2, a3, d5):
 @jit
 def _ur_ik_pose(T, lengths, q6_free, tol, q, valid):
     """All 8 branches of one flange pose ``T`` (4, 4) into ``q`` (8, 6) and ``valid`` (8,),
-    row ``4 i_shoulder + 2 i_elbow + i_wrist`` (sign +1 first): ``ik._solve`` per pose.
+    row ``4 i_shoulder + 2 i_elbow + i_wrist`` (sign +1 first): ``ik._solve`` per pose (the
+    decoupled IK of the paper's Sec. 5: q1, then q5 and q6, then the planar 2R for q2, q3).
 
     ``lengths``: d1, a2, a3, d4, d5, d6. Unreachable rows are NaN with ``valid`` False.
     """
@@ -261,12 +260,12 @@ def ur_ik_batch(T, lengths, q6_free, tol, pose_tol):
 
 
 @jit
-def ur_ik_distinct(T, lengths, q6_free, tol, pose_tol):
+def ur_ik_distinct(T, lengths, q6_free, tol, pose_tol, same_tol):
     """The distinct solutions of one pose ``T`` (4, 4), (k, 6), and their branch rows (k,);
     row -1 alone (and no solution) when ``T`` is not a pose within ``pose_tol``.
 
-    Valid rows in branch order; a row within ``_SAME_TOL`` of an earlier valid row (every
-    joint, modulo 2 pi) is dropped, as in ``ik._distinct``.
+    Valid rows in branch order; a row within ``same_tol`` (rad) of an earlier valid row
+    (every joint, modulo 2 pi) is dropped, as in ``ik._distinct``.
     """
     out = np.empty((8, 6))
     rows = np.empty(8, dtype=np.int64)
@@ -285,7 +284,7 @@ def ur_ik_distinct(T, lengths, q6_free, tol, pose_tol):
             if fresh and valid[j]:
                 same = True
                 for m in range(6):
-                    same = same and abs(_wrap(q[i, m] - q[j, m])) <= _SAME_TOL
+                    same = same and abs(_wrap(q[i, m] - q[j, m])) <= same_tol
                 fresh = not same
         if fresh:
             out[k] = q[i]

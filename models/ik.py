@@ -284,7 +284,7 @@ def _distinct(pose, robot: RobotParams, q6_free: float, tol: float):
         if T.shape == (4, 4):
             T = np.ascontiguousarray(T)
             qs, rows = _kernels.ur_ik_distinct(
-                T, _lengths(robot), float(q6_free), float(tol), _POSE_TOL
+                T, _lengths(robot), float(q6_free), float(tol), _POSE_TOL, _SAME_TOL
             )
             if not (rows.shape[0] and rows[0] < 0):
                 return qs, rows.tolist()
