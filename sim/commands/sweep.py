@@ -23,7 +23,11 @@ HELP = (
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("spec", type=Path, metavar="SPEC", help="the sweep's TOML file")
     parser.add_argument(
-        "--out", type=Path, default=Path("out/sweep"), metavar="DIR", help="output directory"
+        "--out",
+        type=Path,
+        default=Path("out/sweep"),
+        metavar="DIR",
+        help="output directory (default: out/sweep)",
     )
     parser.add_argument(
         "--executor",
