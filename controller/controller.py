@@ -229,6 +229,8 @@ class SingularityAwareController:
         if self.posture_task is None:
             raise ValueError(f"{self.robot.name} has no null space: set_posture needs n = 7")
         self.posture = self._check_q(q, "posture")
+        if self._compiled is not None:
+            self._compiled.set_posture(self.posture)
 
     def stop(self) -> None:
         """From the next ``step`` on, decelerate to rest at the acceleration limits."""

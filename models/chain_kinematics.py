@@ -35,7 +35,8 @@ class ChainKinematics:
             raise ValueError(f"{arm.name}: the float kinematics take a modified-DH table")
         links = [(float(a), float(d), float(alpha)) for a, d, alpha in zip(arm.a, arm.d, arm.alpha)]
         C = arm.flange_matrix @ (np.eye(4) if tcp is None else np.asarray(tcp, dtype=float))
-        self.source = _chain_source(links, C[:3, :3].T.tolist(), C[:3, 3].tolist())
+        self.chain = (links, C[:3, :3].T.tolist(), C[:3, 3].tolist())
+        self.source = _chain_source(*self.chain)
         namespace = {"cos": math.cos, "sin": math.sin}
         exec(compile(self.source, f"<ChainKinematics {arm.name}>", "exec"), namespace)
         self._pose_jacobian = namespace["pose_jacobian"]
@@ -119,10 +120,11 @@ def _snap(v: float) -> float:
     return 0.0 if abs(v) < _ZERO else v
 
 
-def _chain_source(links, c_rot, c_pos) -> str:
+def _chain_source(links, c_rot, c_pos, into: bool = False) -> str:
     """Source of ``pose_jacobian(q)`` for the modified-DH ``links`` ((a, d, alpha) per
     joint) and the constant flange -> TCP transform (``c_rot``: its rotation's columns,
-    ``c_pos``: its translation)."""
+    ``c_pos``: its translation). With ``into``: of ``pose_jacobian_into(q, p, R, J)``, the
+    same operations writing into arrays (3, 9 and 6 n; for compiled code)."""
     w = _Writer()
     n = len(links)
     qs = [f"q{i}" for i in range(n)]
@@ -172,6 +174,10 @@ def _chain_source(links, c_rot, c_pos) -> str:
             rows[k].append(v[k])
             rows[3 + k].append(zi[k])
     J = [_text(v) for row in rows for v in row]
+    if into:
+        outputs = [("p", map(_text, e)), ("R", map(_text, R)), ("J", J)]
+        w.lines.extend(f"    {a}[{i}] = {v}" for a, vs in outputs for i, v in enumerate(vs))
+        return "def pose_jacobian_into(q, p, R, J):\n" + "\n".join(w.lines) + "\n"
     w.lines.append(
         f"    return ({', '.join(_text(v) for v in e)}), ({', '.join(map(_text, R))}), ["
     )

@@ -39,7 +39,8 @@ def _batch_kernel(Q, T, S, P, JP, SP, O, W, QF, QI, WORK, out):
 
 class BatchController:
     """``n_arms`` controllers of ``robot`` with period ``dt`` (s) and ``config`` on the
-    compiled path (the UR family, daqp, no smoothing), stepped together. ``arms[i]``: arm
+    compiled path (the UR family, daqp, no smoothing), stepped together (no feed-forward
+    twists, no measured speeds). ``arms[i]``: arm
     i's :class:`SingularityAwareController` (its ``status``, ``reset``, ``stop``, ...)."""
 
     def __init__(self, robot, n_arms: int, dt: float = 0.002, config=None):
@@ -54,6 +55,8 @@ class BatchController:
         ]
         steps = [arm._compiled for arm in self.arms]
         first = steps[0]
+        if first._kernel is not step_kernel:
+            raise ValueError(f"BatchController serves the UR family, not {robot.name}")
         self.n = first.n
         self._stack = {
             name: np.zeros((n_arms,) + getattr(first, name).shape) for name in first.ARRAYS

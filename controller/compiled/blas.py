@@ -22,7 +22,17 @@ import numpy as np
 from numba import carray, cfunc, types
 from numba.extending import intrinsic
 
-__all__ = ["dgemv", "ddot", "fma", "ROW_MAJOR", "NO_TRANS", "TRANS", "SOURCE"]
+__all__ = [
+    "dgemv",
+    "ddot",
+    "dgesv",
+    "dgetrf",
+    "fma",
+    "NUMPY_BLAS",
+    "ROW_MAJOR",
+    "NO_TRANS",
+    "TRANS",
+]
 
 ROW_MAJOR, NO_TRANS, TRANS = 101, 111, 112
 _i32, _i64, _f64, _vp = types.int32, types.int64, types.float64, types.voidptr
@@ -31,6 +41,10 @@ _DOT = _f64(_i64, _vp, _i64, _vp, _i64)
 #: y = alpha op(A) x + beta y (CBLAS, 64-bit integers), and x . y.
 dgemv = types.ExternalFunction("spherify_dgemv", _GEMV)
 ddot = types.ExternalFunction("spherify_ddot", _DOT)
+# LAPACK (Fortran: every argument by pointer, 64-bit integers): dgesv(n, nrhs, A, lda, ipiv,
+# B, ldb, info) and dgetrf(m, n, A, lda, ipiv, info), numpy's solve and det.
+dgesv = types.ExternalFunction("spherify_dgesv", types.void(*([_vp] * 8)))
+dgetrf = types.ExternalFunction("spherify_dgetrf", types.void(*([_vp] * 6)))
 
 
 @intrinsic
@@ -66,27 +80,39 @@ def _loops():
 
 
 def _numpy_blas():
-    """``(dgemv, ddot)`` addresses of the BLAS numpy loaded, or None."""
+    """Addresses of ``(dgemv, ddot, dgesv, dgetrf)`` in the OpenBLAS numpy loaded (numpy's
+    wheels: 64-bit integers, names prefixed ``scipy_``), or None."""
     libs = glob.glob(os.path.join(os.path.dirname(np.__file__) + ".libs", "*openblas*.so*"))
+    names = ("scipy_cblas_dgemv64_", "scipy_cblas_ddot64_", "scipy_dgesv_64_", "scipy_dgetrf_64_")
     for path in libs:
         lib = ctypes.CDLL(path)
-        for prefix, suffix in (("scipy_cblas_", "64_"), ("cblas_", "64_")):
-            try:
-                gemv, dot = (
-                    getattr(lib, f"{prefix}dgemv{suffix}"),
-                    getattr(lib, f"{prefix}ddot{suffix}"),
-                )
-            except AttributeError:
-                continue
-            address = ctypes.cast
-            return address(gemv, ctypes.c_void_p).value, address(dot, ctypes.c_void_p).value
+        try:
+            functions = [getattr(lib, name) for name in names]
+        except AttributeError:
+            continue
+        return tuple(ctypes.cast(f, ctypes.c_void_p).value for f in functions)
     return None
 
 
+def _no_lapack():
+    """A stub of dgesv / dgetrf that fails (info = -1): the kernels needing LAPACK (the
+    posture task) are then not used (``NUMPY_BLAS`` is False)."""
+
+    @cfunc(types.void(*([_vp] * 8)), cache=True)
+    def fail_gesv(a, b, c, d, e, f, g, info):
+        carray(info, (1,), np.int64)[0] = -1
+
+    @cfunc(types.void(*([_vp] * 6)), cache=True)
+    def fail_getrf(a, b, c, d, e, info):
+        carray(info, (1,), np.int64)[0] = -1
+
+    return fail_gesv.address, fail_getrf.address
+
+
 _found = _numpy_blas()
-#: Where the products come from: "numpy's OpenBLAS" or "compiled loops".
-SOURCE = "numpy's OpenBLAS" if _found else "compiled loops"
+#: Whether numpy's own BLAS and LAPACK are used (else compiled loops: rounding differs).
+NUMPY_BLAS = _found is not None
 if _found is None:
-    _found = _loops()
-llvm.add_symbol("spherify_dgemv", _found[0])
-llvm.add_symbol("spherify_ddot", _found[1])
+    _found = (*_loops(), *_no_lapack())
+for _name, _address in zip(("dgemv", "ddot", "dgesv", "dgetrf"), _found):
+    llvm.add_symbol(f"spherify_{_name}", _address)

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from spherify._jit import jit
 
 from .layout import (
@@ -20,16 +22,18 @@ from .layout import (
     JP_TWO_A,
     JP_V_MAX,
     KIND_ANGLE,
+    KIND_PANDA_SHOULDER,
     KIND_UR_Q2,
     P_BRAKE,
     P_DT,
     P_FAR,
     P_GAIN,
     P_INV_DT,
-    SP_A2,
-    SP_A3,
     SP_A_FIXED,
-    SP_D5,
+    SP_C0,
+    SP_C1,
+    SP_C2,
+    SP_C3,
     SP_JOINT,
     SP_KIND,
     SP_OFFSET,
@@ -110,7 +114,9 @@ def set_distance(spec, q, g):
         s = math.sin(x)
         g[j] = 1.0 if math.cos(x) >= 0.0 else -1.0
         return math.asin(s if -1.0 < s < 1.0 else (1.0 if s >= 1.0 else -1.0))
-    a2, a3 = spec[SP_A2], spec[SP_A3]
+    if kind == KIND_PANDA_SHOULDER:
+        return _panda_shoulder(spec, q, g)
+    a2, a3 = spec[SP_C0], spec[SP_C1]
     if kind == KIND_UR_Q2:
         q2, q3 = q[1], q[2]
         s3, c3 = math.sin(q3), math.cos(q3)
@@ -118,7 +124,7 @@ def set_distance(spec, q, g):
         g[1] = 1.0
         g[2] = a3 * (a3 + a2 * c3) / (a2 * a2 + a3 * a3 + 2.0 * a2 * a3 * c3)
         return m
-    d5 = spec[SP_D5]
+    d5 = spec[SP_C2]
     q2, q23 = q[1], q[1] + q[2]
     q234 = q23 + q[3]
     s23 = math.sin(q23)
@@ -131,9 +137,45 @@ def set_distance(spec, q, g):
 
 
 @jit
-def _curvature(spec, q, qd):
-    """``qd^T Hess(S) qd`` of the UR shoulder set (m/s^2)."""
-    a2, a3, d5 = spec[SP_A2], spec[SP_A3], spec[SP_D5]
+def _panda_shoulder(spec, q, g):
+    """``sqrt(Sigma)`` (m) of the Panda's shoulder and its gradient into ``g``
+    (``models.panda_singularities.ShoulderFactor``)."""
+    a4, a5, d3, d5 = spec[SP_C0], spec[SP_C1], spec[SP_C2], spec[SP_C3]
+    s2, c2 = math.sin(q[1]), math.cos(q[1])
+    s3, c3 = math.sin(q[2]), math.cos(q[2])
+    s4, c4 = math.sin(q[3]), math.cos(q[3])
+    rx, rz = a4 + a5 * c4 - d5 * s4, d3 + a5 * s4 + d5 * c4
+    drx, drz = -a5 * s4 - d5 * c4, a5 * c4 - d5 * s4
+    w = c3 * c3 + s2 * s2 * s3 * s3
+    u = c2 * c3 * rx + s2 * rz
+    sigma = rx * rx * w + u * u
+    root = math.sqrt(sigma) if sigma > 0.0 else 0.0
+    if root == 0.0:
+        return 0.0
+    k = 1.0 / root
+    g2 = rx * rx * s2 * c2 * s3 * s3 + u * (-s2 * c3 * rx + c2 * rz)
+    g3 = rx * rx * s3 * c3 * (s2 * s2 - 1.0) - u * c2 * s3 * rx
+    g4 = rx * drx * w + u * (c2 * c3 * drx + s2 * drz)
+    g[1], g[2], g[3] = g2 * k, g3 * k, g4 * k
+    return root
+
+
+@jit
+def _curvature(spec, q, qd, g):
+    """``qd^T Hess(m) qd`` (m/s^2) of a shoulder set at ``q`` with gradient ``g``: the UR's
+    closed form, the Panda's difference of the gradient along ``qd`` over 1e-3 s."""
+    if spec[SP_KIND] == KIND_PANDA_SHOULDER:
+        h = 1e-3
+        ahead = q.copy()
+        for i in range(q.shape[0]):
+            ahead[i] = q[i] + h * qd[i]
+        ga = np.zeros(q.shape[0])
+        _panda_shoulder(spec, ahead, ga)
+        s = 0.0
+        for i in range(q.shape[0]):
+            s += (ga[i] - g[i]) * qd[i]
+        return s / h
+    a2, a3, d5 = spec[SP_C0], spec[SP_C1], spec[SP_C2]
     q2, q3, q4 = q[1], q[2], q[3]
     v2, v23 = qd[1], qd[1] + qd[2]
     v234 = v23 + qd[3]
@@ -237,14 +279,14 @@ def _angle_row(k, spec, q, qd_prev, lo, hi, q_ref, sides, P, JP, tv, row):
 
 
 @jit
-def _curved(spec, q_row, qd_prev, side, gn, d, a_b, rate, reach, dt):
+def _curved(spec, q_row, qd_prev, g, side, gn, d, a_b, rate, reach, dt):
     """``BarrierSet._curved``: the allowed approach speed (|g| rad/s), NaN where no command
     within the speed limits can reach the bound."""
     floor = 0.1 * a_b * gn
     x = math.sqrt(2.0 * floor * d / gn)
     if gn * (x if x < rate else rate) >= reach:
         return math.nan
-    toward = -side * _curvature(spec, q_row, qd_prev)
+    toward = -side * _curvature(spec, q_row, qd_prev, g)
     a = a_b * gn - (toward if toward > 0.0 else 0.0)
     a = floor if floor > a else a
     brake = math.sqrt(2.0 * a * d / gn)
@@ -327,7 +369,7 @@ def _general_allowed(spec, q_row, qd_prev, g, side, gn, d, a_g, P, JP):
         reach += abs(g[j]) * JP[JP_QD_MAX, j]
     a_b, rate = P[P_BRAKE] * a_g, gain * d
     if spec[SP_KIND] != KIND_UR_Q2:  # the shoulder: with its curvature
-        return _curved(spec, q_row, qd_prev, side, gn, d, a_b, rate, reach, P[P_DT])
+        return _curved(spec, q_row, qd_prev, g, side, gn, d, a_b, rate, reach, P[P_DT])
     brake = math.sqrt(2.0 * a_b * d)
     allowed = gn * (brake if brake < rate else rate)
     return math.nan if allowed >= reach else allowed

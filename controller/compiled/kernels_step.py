@@ -19,6 +19,7 @@ from . import layout as L
 from .blas import NO_TRANS, ROW_MAJOR, TRANS, dgemv, fma
 from .daqp_c import qp_solve, qp_views
 from .kernels_checks import check_inputs, lead, scaled_stop, seed, stop_command
+from .kernels_posture import posture_add
 from .kernels_rows import barrier_rows, joint_bounds, needs_task_velocity, task_velocity
 from .kernels_ur import decoupling_point, rotation_vector, task_twist, unwind, ur_floats
 
@@ -122,9 +123,23 @@ def _fallback(qd_prev, qp_f, qp_i, work, n, m, SP, on, P, tries):
 
 
 @jit
+def kinematics_views(W, n):
+    """``(J, p, R, B, z4)``: where the kinematics of a step go in the scratch ``W``."""
+    at = 6 * n + 6
+    return (
+        W[: 6 * n],
+        W[at : at + 3],
+        W[at + 3 : at + 12],
+        W[at + 12 : at + 15],
+        W[at + 15 : at + 18],
+    )
+
+
+@jit
 def _task(q, T, tw, has_tw, flags, P, W, n):
-    """The task's ``-v_des`` (W[6n:6n+6]) and Jacobian (W[:6n]) at ``q`` for the target
-    ``T`` (tasks.TcpTask / DecoupledTask); the TCP errors into W (d: 3, angle: returned)."""
+    """The task's ``-v_des`` (W[6n:6n+6]) at ``q`` for the target ``T`` (tasks.TcpTask /
+    DecoupledTask) from the kinematics in ``W`` (:func:`kinematics_views`, computed by the
+    caller); the TCP errors into W (d: 3, angle: returned)."""
     J, neg_v = W[: 6 * n], W[6 * n : 6 * n + 6]
     at = 6 * n + 6
     p, R, B, z4 = W[at : at + 3], W[at + 3 : at + 12], W[at + 12 : at + 15], W[at + 15 : at + 18]
@@ -141,7 +156,6 @@ def _task(q, T, tw, has_tw, flags, P, W, n):
         for j in range(3):
             tR[3 * i + j] = T[i, j]
     decoupled = P[L.P_DECOUPLED] != 0.0
-    ur_floats(dh, tool, q, decoupled, p, R, J, B, z4)
     angle = rotation_vector(tR, R, e)
     for i in range(3):
         d[i] = tp[i] - p[i]
@@ -168,16 +182,26 @@ def _task(q, T, tw, has_tw, flags, P, W, n):
 
 
 @jit
+def ur_kinematics(q, P, decoupled, p, R, J, B, z4):
+    """The UR family's :data:`kinematics` (``kernels_ur.ur_floats``)."""
+    ur_floats(P[L.P_DH : L.P_DH + 6], P[L.P_TOOL : L.P_TOOL + 14], q, decoupled, p, R, J, B, z4)
+
+
+#: The pose kinematics of :func:`step_kernel` (``kernels_chain`` compiles the same step
+#: with a modified-DH chain's in its place).
+kinematics = ur_kinematics
+
+
+@jit
 def step_kernel(q_in, T, tw, has_tw, qdm, has_qdm, S, P, JP, SP, O, W, qp_f, qp_i, work):
-    """One control step (``SingularityAwareController.step``): the command (n, rad/s), and
-    the outcome in ``O`` (its code negative for a bad input: nothing changed then)."""
+    """One control step (``SingularityAwareController.step``) with the pose kinematics
+    ``kinematics(q, P, decoupled, p, R, J, B, z4)``: the command (n, rad/s), and the
+    outcome in ``O`` (its code negative for a bad input: nothing changed then)."""
     n, ms, m = q_in.shape[0], SP.shape[0], int(P[L.P_N_SETS])
     qd_prev, q_ref = S[:n], S[n : 2 * n]
-    sides, rows_on, flags = (
-        S[2 * n : 2 * n + ms],
-        S[2 * n + ms : 2 * n + 2 * ms],
-        S[2 * n + 2 * ms :],
-    )
+    sides, rows_on = S[2 * n : 2 * n + ms], S[2 * n + ms : 2 * n + 2 * ms]
+    flags = S[2 * n + 2 * ms : 2 * n + 2 * ms + L.FLAGS]
+    posture = S[2 * n + 2 * ms + L.FLAGS : 3 * n + 2 * ms + L.FLAGS]
     pos_lo, pos_hi, prev, q = O[:n], O[n : 2 * n], O[2 * n : 3 * n], O[3 * n : 4 * n]
     out = O[4 * n :]
     stopping = flags[L.F_STOPPING] != 0.0
@@ -186,6 +210,9 @@ def step_kernel(q_in, T, tw, has_tw, qdm, has_qdm, S, P, JP, SP, O, W, qp_f, qp_
         out[L.O_CODE] = code
         return np.empty(0)
     events |= seed(qdm, has_qdm, qd_prev, flags, JP)
+    if P[L.P_HAS_POSTURE] != 0.0 and flags[L.F_HAS_POSTURE] == 0.0:
+        posture[:] = q
+        flags[L.F_HAS_POSTURE] = 1.0
     lead(q, qd_prev, q_ref, flags, P)
     prev[:] = qd_prev
     H, f, G, bu, bl, x, lam = qp_views(qp_f, n, m)
@@ -200,12 +227,18 @@ def step_kernel(q_in, T, tw, has_tw, qdm, has_qdm, S, P, JP, SP, O, W, qp_f, qp_
         out[L.O_EVENTS] = events
         qd_prev[:] = qd
         return qd
+    J, p, R, B, z4 = kinematics_views(W, n)
+    kinematics(q, P, P[L.P_DECOUPLED] != 0.0, p, R, J, B, z4)
     angle, d, unwinding = _task(q, T, tw, has_tw, flags, P, W, n)
     if unwinding:
         events |= 1 << L.EV_UNWINDING
     at = 6 * n + 51
     WJ = W[at + 4 * n + 4 * ms + n * (n + 1) :]
     objective(W[: 6 * n], W[6 * n : 6 * n + 6], P, H, f, WJ)
+    if P[L.P_HAS_POSTURE] != 0.0 and P[L.P_POSTURE_WEIGHT] > 0.0:
+        systems = S[3 * n + 2 * ms + L.FLAGS :].reshape((2, n, n))
+        J = W[: 6 * n].reshape((6, n))
+        posture_add(H, f, J, q, posture, qd_prev, systems, flags, JP, P, WJ[:n])
     tv = W[at : at + n]
     scratch = W[at + n : at + 4 * n].reshape((3, n))
     on = W[at + 4 * n : at + 4 * n + 4 * ms].reshape((ms, 4))

@@ -12,22 +12,26 @@ P_LAST_LO, P_LAST_HI, P_DECOUPLED, P_N_SETS = 12, 13, 14, 15
 P_FAIL_SOLVES = 16  # solves of each step reported failed (a test of the fallback chain)
 P_DH = 17  # 6 entries: a2, a3, d1, d4, d5, d6 of the tracking kinematics
 P_TOOL = 23  # 14 entries (kernels_ur.tool_array)
-P_SIZE = 37
+P_POSTURE_GAIN, P_POSTURE_WEIGHT, P_HAS_POSTURE = 37, 38, 39  # the null-space task (n = 7)
+P_SIZE = 40
 
 # JP rows.
 JP_Q_MIN_TOL, JP_Q_MAX_TOL, JP_Q_MIN, JP_Q_MAX = 0, 1, 2, 3
 JP_V_MAX, JP_A_DT, JP_Q_LO, JP_Q_HI, JP_TWO_A, JP_FREE_LO, JP_FREE_HI = 4, 5, 6, 7, 8, 9, 10
 JP_QDD, JP_QD_MAX = 11, 12  # the robot's acceleration and (unscaled) speed limits
-JP_ROWS = 13
+JP_HALF_V, JP_HALF_A_DT = 13, 14  # the posture task's speed and speed-change caps
+JP_ROWS = 15
 
-# SP columns; kinds of set.
-SP_KIND, SP_JOINT, SP_OFFSET, SP_THRESHOLD, SP_A_FIXED, SP_A2, SP_A3, SP_D5 = range(8)
-SP_COLS = 8
-KIND_ANGLE, KIND_UR_SHOULDER, KIND_UR_Q2 = 0, 1, 2
+# SP columns (SP_C0..: the set's lengths: UR a2, a3, d5; Panda a4, a5, d3, d5); kinds.
+SP_KIND, SP_JOINT, SP_OFFSET, SP_THRESHOLD, SP_A_FIXED, SP_C0, SP_C1, SP_C2, SP_C3 = range(9)
+SP_COLS = 9
+KIND_ANGLE, KIND_UR_SHOULDER, KIND_UR_Q2, KIND_PANDA_SHOULDER = 0, 1, 2, 3
 
-# S flags after qd_prev (n), q_ref (n), sides (m), rows_on (m).
+# S flags after qd_prev (n), q_ref (n), sides (m), rows_on (m); then the posture (n) and
+# the posture task's two systems (2 n n).
 F_HAS_REF, F_SEEDED, F_STOPPING, F_UNWINDING = 0, 1, 2, 3
-FLAGS = 4
+F_HAS_POSTURE, F_WARM, F_SYSTEM = 4, 5, 6
+FLAGS = 7
 
 # O scalars after the position bounds pos_lo, pos_hi, the previous command the bounds
 # started from and the (clipped) q, n each.
@@ -59,7 +63,7 @@ INF = 1e20  # controller.qp.base.INF: the bound of a row that is off
 
 def state_size(n: int, m: int) -> int:
     """Length of ``S`` for n joints and m enabled sets."""
-    return 2 * n + 2 * m + FLAGS
+    return 2 * n + 2 * m + FLAGS + n + 2 * n * n
 
 
 def scratch_size(n: int, m: int) -> int:

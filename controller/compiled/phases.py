@@ -21,7 +21,8 @@ from spherify._jit import jit
 
 from .daqp_c import qp_solve, qp_views
 from .kernels_rows import barrier_rows, joint_bounds, needs_task_velocity, task_velocity
-from .kernels_step import _task, accept, objective
+from .kernels_step import _task, accept, kinematics, kinematics_views, objective
+from .layout import P_DECOUPLED
 from .step import CompiledStep
 
 __all__ = ["Phases"]
@@ -32,6 +33,8 @@ _NO_TWIST = np.zeros(6)
 @jit
 def _task_phase(q, T, S, P, W, ms):
     n = q.shape[0]
+    J, p, R, B, z4 = kinematics_views(W, n)
+    kinematics(q, P, P[P_DECOUPLED] != 0.0, p, R, J, B, z4)
     _task(q, T, _NO_TWIST, False, S[2 * n + 2 * ms :], P, W, n)
 
 
@@ -72,8 +75,8 @@ class Phases:
     state."""
 
     def __init__(self, ctl):
-        if ctl.hot_path != "compiled":
-            raise ValueError("Phases needs a controller on the compiled path (ctl.hot_path)")
+        if ctl.hot_path != "compiled" or ctl.robot.family.name != "ur":
+            raise ValueError("Phases needs a UR controller on the compiled path (ctl.hot_path)")
         self._step = step = CompiledStep(ctl, attach=False)
         step.S[:] = ctl._compiled.S
         self.n, self.m, self.ms = step.n, step.qp.m, step.ms

@@ -14,12 +14,19 @@ import math
 
 import numpy as np
 
-from spherify.models.singular_sets import JointAngleSet, UrQ2ModelSet, UrShoulderSet
+from spherify.models.chain_kinematics import ChainKinematics
+from spherify.models.singular_sets import (
+    JointAngleSet,
+    PandaShoulderSet,
+    UrQ2ModelSet,
+    UrShoulderSet,
+)
 from spherify.models.ur_kinematics import UrKinematics
 
 from ..status import StatusCode
 from ..target import parse_target
 from . import layout as L
+from .blas import NUMPY_BLAS
 from .daqp_c import DaqpBuffers, qp_iterations
 from .kernels_step import step_kernel
 from .kernels_ur import tool_array
@@ -38,15 +45,17 @@ _NO_TWIST = np.zeros(6)
 
 def unsupported(ctl) -> str | None:
     """Why the compiled step cannot serve the controller ``ctl``, or None."""
-    config = ctl.config
-    if ctl.robot.family.name != "ur":
-        return f"the compiled step serves the UR family, not {ctl.robot.family.name!r}"
+    config, family = ctl.config, ctl.robot.family.name
+    if family not in ("ur", "panda"):
+        return f"the compiled step serves the UR and Panda families, not {family!r}"
+    if family == "panda" and not NUMPY_BLAS:
+        return "the compiled posture task needs numpy's OpenBLAS (numpy's wheels)"
     if config.solver != "daqp":
         return f"the compiled step solves with daqp, not {config.solver!r}"
     if config.smoothing:
         return "smoothing (ruckig) runs on the Python path"
-    if not isinstance(ctl.kinematics, UrKinematics):
-        return "a calibration without the UR structure runs on the Python path"
+    if not isinstance(ctl.kinematics, (UrKinematics, ChainKinematics)):
+        return "a calibration without the family's structure runs on the Python path"
     for s in ctl.barriers.sets:
         if isinstance(s, UrQ2ModelSet) and s.method != "exact":
             return f"the q2 model curve {s.method!r} runs on the Python path"
@@ -58,11 +67,14 @@ def _set_row(spec) -> list:
     _, s, m_min, _, joint, a_fixed = spec
     a_fixed = math.nan if a_fixed is None else a_fixed
     if isinstance(s, JointAngleSet):
-        return [L.KIND_ANGLE, joint, s.offset, m_min, a_fixed, 0.0, 0.0, 0.0]
+        return [L.KIND_ANGLE, joint, s.offset, m_min, a_fixed, 0.0, 0.0, 0.0, 0.0]
     if isinstance(s, UrShoulderSet):
-        return [L.KIND_UR_SHOULDER, -1, 0.0, m_min, a_fixed, s._a2, s._a3, s._d5]
+        return [L.KIND_UR_SHOULDER, -1, 0.0, m_min, a_fixed, s._a2, s._a3, s._d5, 0.0]
     if isinstance(s, UrQ2ModelSet):
-        return [L.KIND_UR_Q2, -1, 0.0, m_min, a_fixed, s._a2, s._a3, 0.0]
+        return [L.KIND_UR_Q2, -1, 0.0, m_min, a_fixed, s._a2, s._a3, 0.0, 0.0]
+    if isinstance(s, PandaShoulderSet):
+        f = s._factor
+        return [L.KIND_PANDA_SHOULDER, -1, 0.0, m_min, a_fixed, f.a4, f.a5, f.d3, f.d5]
     raise ValueError(f"no compiled form of the set {s!r}")
 
 
@@ -86,11 +98,18 @@ class CompiledStep:
         self.O = np.zeros(4 * n + L.OUT_SCALARS)
         self.W = np.zeros(L.scratch_size(n, self.ms))
         self.qp = DaqpBuffers(n, barriers.m)
+        if isinstance(ctl.kinematics, ChainKinematics):
+            from .kernels_chain import chain_step_kernel
+
+            self._kernel = chain_step_kernel(ctl.kinematics)
+        else:
+            self._kernel = step_kernel
         self._stepped = False
         if attach:
             barriers.held = lambda: self.sides
         self._bind()
         self.update_parameters()
+        self.set_posture(ctl._posture_fixed)
 
     ARRAYS = ("S", "P", "JP", "SP", "O", "W")
 
@@ -98,7 +117,10 @@ class CompiledStep:
         """The views and argument tuples of the current arrays."""
         n, ms = self.n, self.ms
         self._G, self._bu, self._bl = self.qp.views()[2:5]
-        self._flags = self.S[2 * n + 2 * ms :]
+        at = 2 * n + 2 * ms
+        self._flags = self.S[at : at + L.FLAGS]
+        self._posture = self.S[at + L.FLAGS : at + L.FLAGS + n]
+        self._systems = self.S[at + L.FLAGS + n :].reshape(2, n, n)
         self._arrays = (self.S, self.P, self.JP, self.SP, self.O, self.W)
         self._qp_arrays = (self.qp.floats, self.qp.ints, self.qp.work)
 
@@ -124,8 +146,14 @@ class CompiledStep:
         P[L.P_LAST_LO], P[L.P_LAST_HI] = ctl.task._last_range
         P[L.P_DECOUPLED] = float(ctl.task.name == "decoupled")
         P[L.P_N_SETS] = b.m
-        P[L.P_DH : L.P_DH + 6] = ctl.kinematics._dh
-        P[L.P_TOOL : L.P_TOOL + 14] = tool_array(ctl.kinematics)
+        if isinstance(ctl.kinematics, UrKinematics):
+            P[L.P_DH : L.P_DH + 6] = ctl.kinematics._dh
+            P[L.P_TOOL : L.P_TOOL + 14] = tool_array(ctl.kinematics)
+        task = ctl.posture_task
+        if task is not None:
+            P[L.P_HAS_POSTURE] = 1.0
+            P[L.P_POSTURE_GAIN], P[L.P_POSTURE_WEIGHT] = task.gain, task.weight
+            JP[L.JP_HALF_V], JP[L.JP_HALF_A_DT] = task._half_v, task._half_a_dt
         rows = {
             L.JP_Q_MIN_TOL: ctl._q_min,
             L.JP_Q_MAX_TOL: ctl._q_max,
@@ -161,7 +189,14 @@ class CompiledStep:
         self.S[2 * n : 2 * n + ms] = 0.0
         flags[L.F_HAS_REF] = flags[L.F_STOPPING] = flags[L.F_UNWINDING] = 0.0
         flags[L.F_SEEDED] = float(qd0 is not None)
+        self.set_posture(self.ctl._posture_fixed)
         self._stepped = False
+
+    def set_posture(self, posture) -> None:
+        """The posture task's rest posture (n floats, rad), or None: the next step's q."""
+        self._flags[L.F_HAS_POSTURE] = float(posture is not None)
+        if posture is not None:
+            self._posture[:] = posture
 
     def seed_command(self, qd: list, q) -> None:
         """``seed_command``: the previous command ``qd`` (clipped already), ``q`` the
@@ -199,6 +234,11 @@ class CompiledStep:
         ctl._seeded = bool(flags[L.F_SEEDED])
         ctl._stopping = bool(flags[L.F_STOPPING])
         ctl.task.unwinding = bool(flags[L.F_UNWINDING])
+        if ctl.posture_task is not None:
+            task, cur = ctl.posture_task, int(flags[L.F_SYSTEM])
+            task._systems = [self._systems[cur].copy(), self._systems[1 - cur].copy()]
+            task._warm = bool(flags[L.F_WARM])
+            ctl.posture = self._posture.tolist() if flags[L.F_HAS_POSTURE] else None
         barriers._sides, barriers.held = self.sides, None
         rows_on = self.S[2 * n + self.ms : 2 * n + 2 * self.ms]
         barriers._rows = [
@@ -224,7 +264,7 @@ class CompiledStep:
                 tw = self._array(twist, (6,))
         else:
             T, tw, has_tw = self._parsed(target, twist)
-        qd = step_kernel(qa, T, tw, has_tw, qdm, has_qdm, *self._arrays, *self._qp_arrays)
+        qd = self._kernel(qa, T, tw, has_tw, qdm, has_qdm, *self._arrays, *self._qp_arrays)
         if not qd.shape[0]:
             self._raise(q, target, qd_measured, twist)
         self._stepped = True

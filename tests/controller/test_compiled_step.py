@@ -22,6 +22,7 @@ from spherify._jit import AVAILABLE
 from .helpers import DT, fk, nominal
 
 UR_ARMS = [name for name, robot in models.ROBOTS.items() if robot.family.name == "ur"]
+PANDA = models.ROBOTS["panda"]
 TOL = 1e-12
 
 pytestmark = pytest.mark.skipif(not AVAILABLE, reason="the compiled path needs numba")
@@ -83,20 +84,21 @@ def assert_same_status(a, b):
     assert all(abs(a.margins[k] - b.margins[k]) <= TOL for k in a.margins)
 
 
-def _random_config(rng, task):
+def _random_config(rng, task, ur=True):
     barriers = controller.BarrierConfig(
         elbow=bool(rng.random() < 0.85),
         wrist=bool(rng.random() < 0.85),
         shoulder=bool(rng.random() < 0.85),
-        q2_model=[None, True, False][rng.integers(3)],
+        q2_model=[None, True, False][rng.integers(3)] if ur else None,
         gain=float(rng.uniform(5.0, 40.0)),
         brake_fraction=float(rng.uniform(0.2, 1.0)),
     )
     tcp = None
     if rng.random() < 0.3:
-        tcp = models.se3.homogeneous(
-            models.se3.rpy_matrix(*rng.uniform(-0.5, 0.5, 3)), rng.uniform(-0.05, 0.15, 3)
-        )
+        # The Panda's chain is compiled per TCP offset (folded in): one offset, compiled once.
+        r = rng.uniform(-0.5, 0.5, 3) if ur else np.array([0.1, -0.2, 0.3])
+        p = rng.uniform(-0.05, 0.15, 3) if ur else np.array([0.0, 0.02, 0.1])
+        tcp = models.se3.homogeneous(models.se3.rpy_matrix(*r), p)
     return controller.ControllerConfig(
         task=task,
         barriers=barriers,
@@ -114,10 +116,13 @@ def _start(rng, robot):
     kind = rng.integers(4)
     if kind == 1:
         lo, hi = np.maximum(robot.q_min, -math.pi), np.minimum(robot.q_max, math.pi)
-        q = rng.uniform(lo, hi)
+        q = rng.uniform(np.array(lo) + 0.05, np.array(hi) - 0.05)
     elif kind >= 2:
-        joint = 2 if kind == 2 else 4
-        q[joint] = math.radians(rng.choice([-1.0, 1.0]) * rng.uniform(0.0, 3.9))
+        elbow, wrist = [s for s in robot.family.singular_sets(robot) if s.joint is not None]
+        s = elbow if kind == 2 else wrist
+        singular = s.offset + (math.pi if robot.family.name == "panda" and s is wrist else 0.0)
+        q[s.joint] = singular + math.radians(rng.choice([-1.0, 1.0]) * rng.uniform(0.0, 3.9))
+        q = np.clip(q, robot.q_min, robot.q_max)
     return q
 
 
@@ -128,11 +133,20 @@ def _target(rng, robot, q):
     return T
 
 
-def _run_case(seed, steps=250):
+def _run_case(seed, steps=250, robot=None):
     rng = np.random.default_rng(seed)
-    robot = models.ROBOTS[UR_ARMS[seed % len(UR_ARMS)]]
-    twin = Twin(robot, _random_config(rng, ("tcp", "decoupled")[seed // len(UR_ARMS) % 2]))
-    q = _start(rng, robot)
+    if robot is None:
+        robot = models.ROBOTS[UR_ARMS[seed % len(UR_ARMS)]]
+        twin = Twin(robot, _random_config(rng, ("tcp", "decoupled")[seed // len(UR_ARMS) % 2]))
+        q = _start(rng, robot)
+    else:  # the Panda: its posture task's gain, weight and rest posture too
+        gain, weight = float(rng.uniform(0.0, 5.0)), float(rng.choice([0.0, 0.05, 0.5]))
+        q = _start(rng, robot)
+        posture = None
+        if rng.random() < 0.5:
+            posture = np.clip(q + rng.normal(0.0, 0.3, 7), robot.q_min, robot.q_max)
+        config = _random_config(rng, "tcp", ur=False)
+        twin = Twin(robot, config, posture=posture, posture_gain=gain, posture_weight=weight)
     T = _target(rng, robot, q)
     twist = None
     for k in range(steps):
@@ -149,6 +163,8 @@ def _run_case(seed, steps=250):
             twin.call("seed_command", rng.normal(0.0, 0.5, robot.dof), q)
         elif event < 0.045:
             twin.call("set_speed_scale", float(rng.uniform(0.2, 1.0)))
+        elif event < 0.05 and robot.dof == 7:
+            twin.call("set_posture", np.clip(q + rng.normal(0.0, 0.3, 7), robot.q_min, robot.q_max))
         elif event < 0.06:
             T = _target(rng, robot, q)
             twist = rng.normal(0.0, 0.2, 6) if rng.random() < 0.5 else None
@@ -164,6 +180,15 @@ def test_randomized_corpus_gives_the_same_commands_and_status(block):
     starts, targets, events and forced fallbacks): each step's command and status agree."""
     for seed in range(24 * block, 24 * (block + 1)):
         _run_case(seed)
+
+
+@pytest.mark.parametrize("block", range(2))
+def test_randomized_panda_corpus_gives_the_same_commands_and_status(block):
+    """40 seeded Panda cases of 250 steps (random configurations, posture gains and weights,
+    set_posture on the way, starts inside the elbow and wrist thresholds, forced fallbacks):
+    each step's command and status agree."""
+    for seed in range(20 * block, 20 * (block + 1)):
+        _run_case(1000 + seed, robot=PANDA)
 
 
 def test_corpus_covers_every_outcome():
@@ -182,6 +207,8 @@ def test_corpus_covers_every_outcome():
     try:
         for seed in range(24):
             _run_case(seed, steps=200)
+        for seed in range(8):
+            _run_case(2000 + seed, steps=200, robot=PANDA)
     finally:
         Twin.step = original
     assert {"limited", "fallback", "stopping", "stopped"} <= seen_codes
@@ -189,8 +216,9 @@ def test_corpus_covers_every_outcome():
     assert expected <= seen_events, seen_events
 
 
-@pytest.mark.parametrize("name", UR_ARMS)
-@pytest.mark.parametrize("task", ["tcp", "decoupled"])
+@pytest.mark.parametrize(
+    "name, task", [(n, t) for n in UR_ARMS for t in ("tcp", "decoupled")] + [("panda", "tcp")]
+)
 def test_long_closed_loop_streams_agree(name, task):
     """3000 steps of each controller integrating its own command toward a moving circle
     target (no shared input): the trajectories stay within 1e-9 rad of each other."""
@@ -268,17 +296,18 @@ def test_bad_input_raises_the_same_errors():
 
 
 def test_hot_path_choice():
-    """The compiled path serves the UR family with daqp and no smoothing, both tasks; the
-    rest (and hot_path="python") takes the Python path; hot_path="compiled" says why not."""
+    """The compiled path serves the UR family (both tasks) and the Panda with daqp and no
+    smoothing; the rest (and hot_path="python") takes the Python path; hot_path="compiled"
+    says why not."""
     ur = models.ROBOTS["ur10e"]
     cfg = controller.ControllerConfig
-    for config in (cfg(), cfg(task="decoupled")):
-        assert controller.SingularityAwareController(ur, DT, config).hot_path == "compiled"
+    for robot, config in ((ur, cfg()), (ur, cfg(task="decoupled")), (PANDA, cfg())):
+        assert controller.SingularityAwareController(robot, DT, config).hot_path == "compiled"
     python_only = [
         (ur, cfg(smoothing=True)),
         (ur, cfg(solver="osqp")),
         (ur, cfg(barriers=controller.BarrierConfig(q2_model=True, q2_method="paper"))),
-        (models.ROBOTS["panda"], cfg()),
+        (PANDA, cfg(smoothing=True)),
     ]
     for robot, config in python_only:
         assert controller.SingularityAwareController(robot, DT, config).hot_path == "python"
@@ -349,6 +378,8 @@ def test_batch_controller_steps_every_arm_as_alone():
         batch.step(Q, targets)
     with pytest.raises(ValueError, match="targets"):
         batch.step(Q, targets[:2])
+    with pytest.raises(ValueError, match="UR family"):
+        controller.BatchController(PANDA, 2)
 
 
 def test_phase_kernels_reproduce_the_python_pieces():
