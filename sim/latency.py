@@ -166,7 +166,8 @@ def phase_breakdown(
     in us per step (a phase called twice in a step counts twice), plus "step" (the whole
     call) and "other" (step minus the phases: argument checks, integration, bookkeeping).
     Each timed attribute is wrapped on the instance, which adds about 0.1 us per phase."""
-    ctl = controller.SingularityAwareController(robot, dt, controller.ControllerConfig(task=task))
+    cfg = controller.ControllerConfig(task=task)
+    ctl = controller.SingularityAwareController(robot, dt, cfg, hot_path="python")
     acc = dict.fromkeys(PYTHON_PHASES, 0)
     clock = time.perf_counter_ns
 
