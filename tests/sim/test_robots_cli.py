@@ -83,9 +83,9 @@ def test_robot_option_takes_every_built_in_robot(robot):
         assert args.robot == robot.name
 
 
-@pytest.mark.parametrize("command", ["study", "bench-models"])
-def test_decoupled_model_commands_are_one_line_errors_without_it(command, capsys, tmp_path):
-    argv = [command, "--robot", "panda"] + (["--out", str(tmp_path)] if command == "study" else [])
-    assert main(argv) == 2
+def test_study_is_a_one_line_error_without_the_decoupled_model(capsys, tmp_path):
+    """The paper's study needs the UR family's decoupled model (bench-models times the
+    Panda's rows that apply: tests/sim/test_bench_models.py)."""
+    assert main(["study", "--robot", "panda", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not available for panda" in err and "decoupled" in err
