@@ -143,15 +143,14 @@ class SingularityAwareController:
 
     @property
     def hot_path(self) -> str:
-        """ "compiled" where the step runs as one compiled call (numba installed, not turned
-        off by ``SPHERIFY_NO_JIT=1``, a configuration it serves: the UR family, daqp, no
-        smoothing), else "python"."""
+        """ "compiled" where the step is one compiled call (numba, no ``SPHERIFY_NO_JIT=1``;
+        the UR and Panda families, daqp, no smoothing: :mod:`controller.compiled`), else
+        "python"."""
         return "python" if self._compiled is None else "compiled"
 
     @property
     def qp(self):
-        """The QP backend of the Python step; replacing it moves the controller onto the
-        Python path (its state carried over)."""
+        """The Python step's QP backend; setting one moves onto the Python path, state kept."""
         return self._qp
 
     @qp.setter

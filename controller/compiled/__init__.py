@@ -1,7 +1,8 @@
 """The compiled hot path of the controller (numba, the ``[fast]`` extra): the whole step
-of a UR arm (kinematics, task, bounds, barrier rows, objective, daqp through its C API,
-the acceptance check and the fallback chain) as one compiled call, with the same numbers as
-the Python step (:mod:`controller.controller`, the reference) to rounding.
+of a UR arm (both tasks) or a Panda (with its posture task): kinematics, task, bounds,
+barrier rows, objective, daqp through its C API, the acceptance check and the fallback
+chain, as one compiled call with the Python step's numbers (:mod:`controller.controller`,
+the reference; the products go through numpy's own BLAS and LAPACK, :mod:`.blas`).
 
 :func:`make_compiled_step` is what the controller asks; without numba, with
 ``SPHERIFY_NO_JIT=1`` or for a configuration the compiled step does not serve, the

@@ -1,7 +1,9 @@
-"""The compiled control step of the UR family: ``SingularityAwareController.step`` (default
-solver daqp, no smoothing) as one call, with the same float operations in the same order
-as the Python step (only matrix products and one linear solve sum in another order: the
-commands agree to rounding).
+"""The compiled control step: ``SingularityAwareController.step`` (solver daqp, no
+smoothing) as one call, with the same float operations in the same order as the Python
+step; its matrix products through numpy's own BLAS (:mod:`.blas`), so the commands agree bit
+for bit nearly always (to rounding otherwise: the side-picking solve sums in its own order).
+:func:`step_kernel` is the UR family's; :mod:`.kernels_chain` compiles the same step with a
+modified-DH chain's kinematics (the Panda).
 
 Arrays (:mod:`controller.compiled.layout`): ``q`` (n) rad, ``T`` (4, 4) the target pose,
 ``tw`` (6) its twist, ``qdm`` (n) the measured speeds; ``S`` the state, ``P``/``JP``/``SP``

@@ -1,5 +1,5 @@
 """``CompiledStep``: the compiled hot path a :class:`SingularityAwareController` delegates
-its step to (UR family, "tcp" and "decoupled" tasks, daqp, no smoothing), with the
+its step to (the UR family with both tasks, the Panda family; daqp, no smoothing), with the
 controller's state in arrays.
 
 The state behaves as the Python step's: ``reset``, ``seed_command``, ``stop``/``resume`` and
