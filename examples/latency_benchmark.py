@@ -1,8 +1,9 @@
-"""Control-step latency: ours (every QP backend) beside mink solve_ik, in one process.
+"""Control-step latency: ours (daqp; the compiled step with the [fast] extra) beside mink
+solve_ik (daqp), in one process.
 
     python examples/latency_benchmark.py [--steps 10000]
 
-Same numbers as ``spherify bench --no-loop``.
+Same numbers as ``spherify bench --no-loop --no-phases``.
 """
 
 from __future__ import annotations

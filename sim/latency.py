@@ -1,4 +1,4 @@
-"""Latency of one control step: ours (every QP backend) beside mink in the same process.
+"""Latency of one control step: ours beside mink in the same process.
 
 The task: track a TCP reference moving on a 0.15 m circle (0.5 Hz) with a slowly turning
 orientation, starting at rest on the reference; each controller integrates its own state
@@ -6,6 +6,9 @@ orientation, starting at rest on the reference; each controller integrates its o
 ``q`` and the target to a command (for mink: ``Configuration.update``, ``set_target`` and
 ``solve_ik``), over ``steps`` steps after ``warmup`` steps, controllers interleaved so that
 machine noise hits them alike. Reported: p50, p99, max (us) and ratios to mink (daqp).
+By default ours runs with daqp (its compiled step where numba is installed) and mink with
+daqp; the other backends are an option, measured apart (between the others' steps their
+working sets slow everything in the process down, mink included).
 The circle starts at the family's start pose (:data:`START_POSTURES`); ours runs every task
 of the robot's family (``robot.family.tasks``; a redundant arm's mink gets its posture task).
 """
@@ -24,7 +27,11 @@ from .plant import PANDA_READY
 
 __all__ = [
     "LatencyRow",
+    "COMPILED_PHASES",
     "PYTHON_PHASES",
+    "compiled_phase_breakdown",
+    "format_phases",
+    "format_rows",
     "phase_breakdown",
     "reference_path",
     "run_latency_benchmark",
@@ -78,20 +85,23 @@ def reference_path(robot: models.RobotParams, steps: int, dt: float) -> np.ndarr
     return poses
 
 
-def _contenders(robot, dt, include_mink: bool):
+def _contenders(robot, dt, include_mink: bool, all_solvers: bool):
+    """(name, step, object) per contender: ours for every task of the family (daqp, plus
+    osqp and proxqp with ``all_solvers``), mink (daqp, plus osqp with ``all_solvers``)."""
+    solvers = ["daqp"]
+    if all_solvers:
+        solvers += ["osqp"] + (["proxqp"] if controller.qp.backend_available("proxqp") else [])
     out = []
     for task in robot.family.tasks:
-        solvers = ["daqp", "osqp"] + (
-            ["proxqp"] if controller.qp.backend_available("proxqp") else []
-        )
         for solver in solvers:
             cfg = controller.ControllerConfig(task=task, solver=solver)
             ctl = controller.SingularityAwareController(robot, dt, cfg)
-            out.append((f"spherify-{task} ({solver})", ctl.step, ctl))
+            path = ctl.hot_path if solver == "daqp" else "python"
+            out.append((f"spherify-{task} ({solver}, {path})", ctl.step, ctl))
     if include_mink:
         from spherify.sim.baselines.mink_ik import MinkBaseline
 
-        for solver in ("daqp", "osqp"):
+        for solver in ("daqp", "osqp") if all_solvers else ("daqp",):
             base = MinkBaseline(robot, dt, solver=solver)
             out.append((f"mink solve_ik ({solver})", base.step, base))
     return out
@@ -103,12 +113,15 @@ def run_latency_benchmark(
     warmup: int = 500,
     dt: float = 0.002,
     include_mink: bool = True,
+    all_solvers: bool = False,
 ) -> list[LatencyRow]:
-    """Per-step latency rows, ours and mink's; see the module docstring."""
+    """Per-step latency rows, ours and mink's; see the module docstring. ``all_solvers``
+    adds our osqp and proxqp backends and mink's osqp (their large working sets, run between
+    the others' steps, also slow those down: measure them apart)."""
     if steps < 1 or warmup < 0:
         raise ValueError(f"steps must be >= 1 and warmup >= 0, got {steps}, {warmup}")
     path = reference_path(robot, steps + warmup, dt)
-    entries = _contenders(robot, dt, include_mink)
+    entries = _contenders(robot, dt, include_mink, all_solvers)
     states = [start_configuration(robot) for _ in entries]
     times = np.zeros((len(entries), steps), dtype=np.int64)
     fallbacks = [0] * len(entries)
@@ -204,6 +217,60 @@ def phase_breakdown(
     }
 
 
+#: The phases of the compiled step (controller.compiled.phases.Phases), in step order.
+COMPILED_PHASES = ("task", "objective", "rows", "qp", "check")
+
+
+def compiled_phase_breakdown(
+    robot: models.RobotParams = models.UR10E,
+    steps: int = 5_000,
+    warmup: int = 500,
+    dt: float = 0.002,
+    task: str = "tcp",
+) -> dict | None:
+    """Per-phase time of the compiled step on the benchmark's path, as
+    :func:`phase_breakdown` (us per step); each phase is a compiled call of its own (numba's
+    dispatch, 0.3-0.6 us, included) on the controller's state before the step, which is
+    timed as a whole beside them (the phases add up to more than the step: each pays its own
+    dispatch). None where the controller runs its Python step or the
+    phases are not available (the UR family only)."""
+    ctl = controller.SingularityAwareController(robot, dt, controller.ControllerConfig(task=task))
+    if ctl.hot_path != "compiled" or robot.family.name != "ur":
+        return None
+    from spherify.controller.compiled.phases import Phases
+
+    ph = Phases(ctl)
+    path = reference_path(robot, steps + warmup, dt)
+    q = start_configuration(robot)
+    clock = time.perf_counter_ns
+    ns = np.zeros((len(COMPILED_PHASES) + 1, steps))
+    for k in range(steps + warmup):
+        T = path[k]
+        ph.sync()
+        t = [clock()]
+        ph.task(q, T)
+        t.append(clock())
+        ph.objective()
+        t.append(clock())
+        ph.rows(q)
+        t.append(clock())
+        ph.qp()
+        t.append(clock())
+        ph.check()
+        t.append(clock())
+        qd = ctl.step(q, T)
+        t.append(clock())
+        q = q + qd * dt
+        if k >= warmup:
+            ns[:, k - warmup] = np.diff(t)
+    names = (*COMPILED_PHASES, "step")
+    out = {
+        name: {"p50": float(np.percentile(v, 50)) / 1e3, "p99": float(np.percentile(v, 99)) / 1e3}
+        for name, v in zip(names, ns)
+    }
+    return out  # no "other": each phase pays its own dispatch, so they add up to more
+
+
 def format_phases(phases: dict, title: str) -> str:
     """One line per phase: p50 and p99 (us) and the share of the step's p50."""
     total = phases["step"]["p50"]
@@ -215,19 +282,19 @@ def format_phases(phases: dict, title: str) -> str:
 
 
 def format_rows(rows: list[LatencyRow]) -> str:
-    """The table printed by ``spherify bench``, with ratios to mink (daqp) and (osqp)."""
+    """The table printed by ``spherify bench``, with ratios to mink (daqp) and, where it ran,
+    mink (osqp): mink's time over ours, so above 1 is faster than mink."""
     ref = {r.name: r for r in rows}
-    mink_daqp = ref.get("mink solve_ik (daqp)")
-    mink_osqp = ref.get("mink solve_ik (osqp)")
-    lines = [
-        f"{'controller step':32s} {'p50 us':>9s} {'p99 us':>9s} {'max us':>9s}"
-        f" {'mink-daqp/ours p50':>19s} {'p99':>6s} {'mink-osqp/ours p50':>19s} {'p99':>6s}"
-        f" {'fallbacks':>9s}"
+    minks = [
+        (s, ref[f"mink solve_ik ({s})"]) for s in ("daqp", "osqp") if f"mink solve_ik ({s})" in ref
     ]
+    header = f"{'controller step':36s} {'p50 us':>9s} {'p99 us':>9s} {'max us':>9s}"
+    for solver, _ in minks:
+        header += f" {f'mink-{solver}/ours p50':>19s} {'p99':>6s}"
+    lines = [header + f" {'fallbacks':>9s}"]
     for r in rows:
-        line = f"{r.name:32s} {r.p50_us:9.1f} {r.p99_us:9.1f} {r.max_us:9.1f}"
-        for m in (mink_daqp, mink_osqp):
-            if m is not None:
-                line += f" {m.p50_us / r.p50_us:18.2f}x {m.p99_us / r.p99_us:5.2f}x"
+        line = f"{r.name:36s} {r.p50_us:9.1f} {r.p99_us:9.1f} {r.max_us:9.1f}"
+        for _, m in minks:
+            line += f" {m.p50_us / r.p50_us:18.2f}x {m.p99_us / r.p99_us:5.2f}x"
         lines.append(line + f" {r.fallbacks:9d}")
     return "\n".join(lines)

@@ -82,6 +82,12 @@ class Phases:
         self.n, self.m, self.ms = step.n, step.qp.m, step.ms
         self._views = step.qp.views()
         self.x = self._views[5]
+        self._ctl = ctl
+
+    def sync(self) -> None:
+        """Take the controller's present state (previous command, integrated command,
+        barrier sides), e.g. after each of its steps, so the phases time that state."""
+        self._step.S[:] = self._ctl._compiled.S
 
     def task(self, q, T):
         s = self._step

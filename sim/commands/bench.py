@@ -9,6 +9,7 @@ import time
 import numpy as np
 
 from spherify.sim.latency import (
+    compiled_phase_breakdown,
     format_phases,
     format_rows,
     phase_breakdown,
@@ -33,6 +34,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="timed steps per controller (after 500 warm-up steps)",
     )
     parser.add_argument("--no-mink", action="store_true", help="time ours only")
+    parser.add_argument(
+        "--all-solvers",
+        action="store_true",
+        help="also our osqp/proxqp backends and mink's osqp (run apart: they slow the others)",
+    )
     parser.add_argument("--no-loop", action="store_true", help="skip the full-loop run")
     parser.add_argument(
         "--no-phases", action="store_true", help="skip the per-phase breakdown of our step"
@@ -70,11 +76,17 @@ def run(args: argparse.Namespace) -> int:
     if args.steps < 100:
         raise ValueError(f"--steps must be at least 100, got {args.steps}")
     robot = robot_named(args.robot)
-    rows = run_latency_benchmark(robot, steps=args.steps, include_mink=not args.no_mink)
-    phases = None if args.no_phases else phase_breakdown(robot, steps=min(args.steps, 5_000))
+    rows = run_latency_benchmark(
+        robot, steps=args.steps, include_mink=not args.no_mink, all_solvers=args.all_solvers
+    )
+    phases = compiled = None
+    if not args.no_phases:
+        phases = phase_breakdown(robot, steps=min(args.steps, 5_000))
+        compiled = compiled_phase_breakdown(robot, steps=min(args.steps, 5_000))
     loop = None if args.no_loop else full_loop(robot)
     if args.json:
         latency = [r.__dict__ for r in rows]
+        phases = {"python": phases, "compiled": compiled}
         print(write_json({"latency": latency, "phases": phases, "full_loop": loop}))
         return 0
     print(
@@ -84,7 +96,9 @@ def run(args: argparse.Namespace) -> int:
     print(format_rows(rows))
     if phases is not None:
         print()
-        print(format_phases(phases, "ours (tcp, daqp), per phase"))
+        print(format_phases(phases, "ours (tcp, daqp), Python step"))
+        if compiled is not None:
+            print(format_phases(compiled, "ours (tcp, daqp), compiled step"))
     if loop is not None:
         print(
             f"\nfull loop (pick-and-place, 1 box, 500 Hz control, 2 kHz physics):"

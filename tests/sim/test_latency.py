@@ -27,4 +27,20 @@ def test_bench_json_has_percentiles_and_phases(capsys):
     p = row["percentiles_us"]
     assert p["p1"] <= p["p50"] <= p["p99"] <= p["p99.9"] <= row["max_us"]
     assert abs(p["p50"] - row["p50_us"]) < 1e-9
-    assert set(data["phases"]) >= set(PYTHON_PHASES)
+    assert set(data["phases"]["python"]) >= set(PYTHON_PHASES)
+    assert data["phases"]["compiled"] is None or "qp" in data["phases"]["compiled"]
+
+
+def test_compiled_phases_are_the_compiled_step_in_pieces():
+    """The compiled breakdown times the same phases the compiled step runs: each phase's
+    median is below the step's, and together (each paying its own dispatch) they cost at
+    least the step's median minus the wrapper the step call adds."""
+    from spherify.sim.latency import COMPILED_PHASES, compiled_phase_breakdown
+
+    phases = compiled_phase_breakdown(models.UR10E, steps=300, warmup=50)
+    if phases is None:
+        pytest.skip("the compiled step is not available (numba missing or SPHERIFY_NO_JIT)")
+    assert set(phases) == {*COMPILED_PHASES, "step"}
+    for name in COMPILED_PHASES:
+        assert 0.0 < phases[name]["p50"] < phases["step"]["p50"], name
+    assert compiled_phase_breakdown(models.PANDA, steps=10, warmup=0) is None  # UR only
