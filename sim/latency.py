@@ -28,6 +28,7 @@ from .plant import PANDA_READY
 __all__ = [
     "LatencyRow",
     "COMPILED_PHASES",
+    "batch_throughput",
     "PYTHON_PHASES",
     "compiled_phase_breakdown",
     "format_phases",
@@ -269,6 +270,48 @@ def compiled_phase_breakdown(
         for name, v in zip(names, ns)
     }
     return out  # no "other": each phase pays its own dispatch, so they add up to more
+
+
+def batch_throughput(
+    robot: models.RobotParams = models.UR10E,
+    n_arms: int = 64,
+    steps: int = 500,
+    warmup: int = 50,
+    dt: float = 0.002,
+) -> dict | None:
+    """Arm-steps per second of :class:`controller.BatchController` (``n_arms`` arms, one call
+    per period) beside as many compiled controllers stepped one by one in a Python loop, on
+    the benchmark's path (arm i a quarter period later than arm i - 1, each integrating its
+    own state). None where the batch controller is not available (numba, the UR family)."""
+    try:
+        batch = controller.BatchController(robot, n_arms, dt)
+    except (ImportError, ValueError):
+        return None
+    singles = [controller.SingularityAwareController(robot, dt) for _ in range(n_arms)]
+    path = reference_path(robot, steps + warmup + 250 * n_arms, dt)
+    Q = np.repeat(start_configuration(robot)[None], n_arms, axis=0)
+    Q_single = Q.copy()
+    clock = time.perf_counter_ns
+    ns_batch = ns_single = 0
+    shift = np.arange(n_arms) * 250
+    for k in range(steps + warmup):
+        T = path[k + shift]
+        t0 = clock()
+        qd = batch.step(Q, T)
+        t1 = clock()
+        qd_single = np.array([c.step(q, t) for c, q, t in zip(singles, Q_single, T)])
+        t2 = clock()
+        if k >= warmup:
+            ns_batch, ns_single = ns_batch + t1 - t0, ns_single + t2 - t1
+        Q, Q_single = Q + qd * dt, Q_single + qd_single * dt
+    arm_steps = n_arms * steps
+    return {
+        "n_arms": n_arms,
+        "batch_arm_steps_per_s": arm_steps / (ns_batch * 1e-9),
+        "loop_arm_steps_per_s": arm_steps / (ns_single * 1e-9),
+        "batch_us_per_call": ns_batch / steps / 1e3,
+        "same_commands": bool(np.array_equal(Q, Q_single)),
+    }
 
 
 def format_phases(phases: dict, title: str) -> str:

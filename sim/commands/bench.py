@@ -9,6 +9,7 @@ import time
 import numpy as np
 
 from spherify.sim.latency import (
+    batch_throughput,
     compiled_phase_breakdown,
     format_phases,
     format_rows,
@@ -83,11 +84,13 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_phases:
         phases = phase_breakdown(robot, steps=min(args.steps, 5_000))
         compiled = compiled_phase_breakdown(robot, steps=min(args.steps, 5_000))
+    batch = batch_throughput(robot)
     loop = None if args.no_loop else full_loop(robot)
     if args.json:
         latency = [r.__dict__ for r in rows]
         phases = {"python": phases, "compiled": compiled}
-        print(write_json({"latency": latency, "phases": phases, "full_loop": loop}))
+        data = {"latency": latency, "phases": phases, "batch": batch, "full_loop": loop}
+        print(write_json(data))
         return 0
     print(
         f"spherify bench: {robot.name}, {args.steps} steps per controller (p50/p99/max of"
@@ -99,6 +102,15 @@ def run(args: argparse.Namespace) -> int:
         print(format_phases(phases, "ours (tcp, daqp), Python step"))
         if compiled is not None:
             print(format_phases(compiled, "ours (tcp, daqp), compiled step"))
+    if batch is not None:
+        print(
+            f"\nbatch: controller.BatchController, {batch['n_arms']} arms in one call:"
+            f" {batch['batch_arm_steps_per_s'] / 1e3:.0f}k arm-steps/s"
+            f" ({batch['batch_us_per_call']:.0f} us per call); the same compiled controllers"
+            f" stepped one by one: {batch['loop_arm_steps_per_s'] / 1e3:.0f}k arm-steps/s"
+            f" ({batch['batch_arm_steps_per_s'] / batch['loop_arm_steps_per_s']:.1f}x);"
+            f" same commands: {'yes' if batch['same_commands'] else 'NO'}"
+        )
     if loop is not None:
         print(
             f"\nfull loop (pick-and-place, 1 box, 500 Hz control, 2 kHz physics):"

@@ -44,3 +44,14 @@ def test_compiled_phases_are_the_compiled_step_in_pieces():
     for name in COMPILED_PHASES:
         assert 0.0 < phases[name]["p50"] < phases["step"]["p50"], name
     assert compiled_phase_breakdown(models.PANDA, steps=10, warmup=0) is None  # UR only
+
+
+def test_batch_throughput_steps_the_same_commands_as_single_controllers():
+    from spherify.sim.latency import batch_throughput
+
+    out = batch_throughput(models.UR10E, n_arms=3, steps=40, warmup=5)
+    if out is None:
+        pytest.skip("the compiled step is not available (numba missing or SPHERIFY_NO_JIT)")
+    assert out["same_commands"] and out["n_arms"] == 3
+    assert out["batch_arm_steps_per_s"] > 0 and out["loop_arm_steps_per_s"] > 0
+    assert batch_throughput(models.PANDA, n_arms=2, steps=2, warmup=0) is None  # UR only
