@@ -161,27 +161,41 @@ def test_primitive_mesh_refuses_other_types():
 
 def test_view_command_serves_the_recording_until_interrupted(recorded, tmp_path):
     # `spherify view run.npz --port 0 --no-browser`: prints its address, serves the page
-    # (viser's client), and stops cleanly on Ctrl-C.
+    # (viser's client), and stops cleanly on Ctrl-C. Its output goes to files (a pipe nobody
+    # reads can block it); on a hang SIGUSR1 makes it dump every thread's stack there.
     import signal
     import subprocess
     import sys
+    import time
     import urllib.request
 
     pytest.importorskip("viser", reason="the browser view needs the [viewer] extra (viser)")
     path = recording.save(tmp_path / "run.npz", recorded)
-    code = "from spherify.sim.cli import main; raise SystemExit(main())"
+    code = (
+        "import faulthandler, signal; faulthandler.register(signal.SIGUSR1, all_threads=True)\n"
+        "from spherify.sim.cli import main; raise SystemExit(main())"
+    )
     argv = [sys.executable, "-c", code, "view", str(path), "--port", "0", "--no-browser"]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out, err = tmp_path / "stdout.txt", tmp_path / "stderr.txt"
+    with open(out, "w") as fo, open(err, "w") as fe:
+        proc = subprocess.Popen(argv, stdout=fo, stderr=fe, text=True)
     try:
-        line = ""
-        while "browser view of the run at" not in line:
-            line = proc.stdout.readline()
-            assert line or proc.poll() is None, proc.stderr.read()
+        deadline = time.monotonic() + 120.0
+        while "browser view of the run at" not in out.read_text():
+            assert proc.poll() is None and time.monotonic() < deadline, err.read_text()
+            time.sleep(0.1)
+        line = next(x for x in out.read_text().splitlines() if "browser view of the run" in x)
         url = line.split(" at ")[1].split()[0]
-        with urllib.request.urlopen(url, timeout=10) as page:
+        with urllib.request.urlopen(url, timeout=30) as page:
             assert page.status == 200 and b"<html" in page.read().lower()
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=20) == 0
+        try:
+            code = proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGUSR1)
+            time.sleep(1.0)
+            pytest.fail("spherify view did not stop on SIGINT:\n" + err.read_text()[-6000:])
+        assert code == 0, err.read_text()
     finally:
         if proc.poll() is None:
             proc.kill()
