@@ -10,7 +10,10 @@ the runs in flight. A line holds:
   time, TCP errors, ...): the same key gives the same bytes on any executor;
 * ``timing``: what the machine measured (``wall_s``, the controller's ``latency_us``);
 * ``error``: None, or the exception (``"Type: message"``) of a run that raised; its
-  metrics are then None (the sweep goes on).
+  metrics are then None (the sweep goes on);
+* ``video``: with ``videos`` > 0, the run's MP4 (relative to DIR, under ``videos/``) for
+  the first ``videos`` seeds of every group (the runs that differ only in their seed), or
+  why none was written; rendering only reads the plant, so the metrics are the same.
 
 Executors: :class:`LocalExecutor` (the standard library's process pool, or in-process
 for one job) and :class:`RayExecutor` (``ray.remote`` tasks on a local or existing
@@ -34,6 +37,7 @@ from .sweep_spec import Cell
 __all__ = [
     "RESULTS",
     "SPEC_COPY",
+    "VIDEOS",
     "run_cell",
     "ResultStore",
     "LocalExecutor",
@@ -49,14 +53,25 @@ SPEC_COPY = "sweep.json"
 _TIMING_KEYS = ("latency_us",)
 
 
-def run_cell(cell: Cell) -> dict:
+#: Size (px) of a sweep run's MP4.
+VIDEO_SIZE = (640, 480)
+
+
+def run_cell(cell: Cell, video: str | None = None) -> dict:
     """Run ``cell``; its record (one line of the store). Never raises for the run itself:
-    an exception becomes the record's ``error``."""
+    an exception becomes the record's ``error``. ``video``: a path to render the run's MP4
+    to (the cell's default camera, :data:`VIDEO_SIZE`)."""
     from spherify.models.robots import ROBOTS
     from spherify.sim.scenarios.pick_place import run_pick_place
 
     t0 = time.perf_counter()
     metrics, timing, error = None, {}, None
+    frames = None
+    if video is not None:
+        from spherify.sim.scene import CAMERA
+        from spherify.sim.video import FPS, RunFrames
+
+        frames = RunFrames(round(1.0 / (FPS * 0.002)), VIDEO_SIZE, CAMERA, video, gif=False)
     try:
         result = run_pick_place(
             cell.seed,
@@ -65,20 +80,26 @@ def run_cell(cell: Cell) -> dict:
             cell.objects,
             kind=cell.plant,
             options=cell.controller_options(),
+            on_step=frames,
         )
         row = result.as_dict()
         timing = {k: row.pop(k) for k in _TIMING_KEYS}
         metrics = row
     except Exception as exc:  # a failed run is a result of the sweep
         error = f"{type(exc).__name__}: {exc}"
-    timing["wall_s"] = time.perf_counter() - t0
-    return {
+    record = {
         "key": cell.key,
         "axes": cell.axes(),
         "metrics": metrics,
         "timing": timing,
         "error": error,
     }
+    if frames is not None:
+        written = frames.close()
+        problem = frames.problem or "no frame rendered"
+        record["video"] = f"{VIDEOS}/{Path(video).name}" if written else f"none: {problem}"
+    timing["wall_s"] = time.perf_counter() - t0
+    return record
 
 
 def _line(record: dict) -> str:
@@ -212,11 +233,38 @@ def make_executor(name: str, jobs: int = 1, address: str | None = None):
     raise InvalidArgumentError(f"executor must be 'local' or 'ray', got {name!r}")
 
 
-def run_sweep(spec, out, executor, resume: bool = False, progress: bool = True) -> list[dict]:
+def _run_item(item) -> dict:
+    """:func:`run_cell` of an executor's item ``(cell, video path or None)``."""
+    return run_cell(*item)
+
+
+def _video_paths(cells: list, out: Path, videos: int) -> list:
+    """The MP4 path (str) of each cell among the first ``videos`` seeds of its group (the
+    cells equal but for the seed), else None."""
+    if videos < 0 or isinstance(videos, bool) or not isinstance(videos, int):
+        raise InvalidArgumentError(f"videos must be an integer >= 0, got {videos!r}")
+    seen: dict = {}
+    paths = []
+    for cell in cells:
+        group = cell.key.replace(f" seed={cell.seed} ", " ")
+        seen[group] = seen.get(group, 0) + 1
+        name = "".join(c if c.isalnum() or c in "=-." else "_" for c in cell.key) + ".mp4"
+        paths.append(str(out / VIDEOS / name) if seen[group] <= videos else None)
+    return paths
+
+
+#: The folder of a sweep's videos, under its directory.
+VIDEOS = "videos"
+
+
+def run_sweep(
+    spec, out, executor, resume: bool = False, progress: bool = True, videos: int = 0
+) -> list[dict]:
     """Run every cell of ``spec`` (a :class:`sim.sweep_spec.SweepSpec`) not yet in
     ``out/results.jsonl`` on ``executor``, appending each record as it finishes; every
     record of the file at the end. ``out/sweep.json`` keeps the spec and the cell count
-    (a resumed sweep must have the same spec)."""
+    (a resumed sweep must have the same spec). ``videos``: render the MP4 of the first
+    ``videos`` seeds of every group into ``out/videos/`` (linked by the report)."""
     out = Path(out)
     cells = spec.cells()
     header = {"spec": spec.as_dict(), "cells": len(cells)}
@@ -229,7 +277,10 @@ def run_sweep(spec, out, executor, resume: bool = False, progress: bool = True) 
     records = store.open_for_append(resume)
     header_path.write_text(json.dumps(header) + "\n")
     done = {r["key"] for r in records}
-    todo = [cell for cell in cells if cell.key not in done]
+    paths = _video_paths(cells, out, videos)
+    todo = [(cell, path) for cell, path in zip(cells, paths) if cell.key not in done]
+    if any(path is not None for _, path in todo):
+        (out / VIDEOS).mkdir(parents=True, exist_ok=True)
     bar = tqdm(
         total=len(cells),
         initial=len(cells) - len(todo),
@@ -239,7 +290,7 @@ def run_sweep(spec, out, executor, resume: bool = False, progress: bool = True) 
         smoothing=0.1,
     )
     try:
-        for _, record in executor.map_unordered(run_cell, todo):
+        for _, record in executor.map_unordered(_run_item, todo):
             store.append(record)
             records.append(record)
             bar.update(1)

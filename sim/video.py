@@ -2,7 +2,8 @@
 so that no system ffmpeg is needed; frames are streamed to the encoder one at a time.
 
 :class:`Mp4Writer` takes frames as they are rendered (``append``), :func:`write_mp4` a
-sequence of them, :func:`write_video` picks GIF (Pillow) or MP4 by the path's suffix.
+sequence of them, :func:`write_video` picks GIF (Pillow) or MP4 by the path's suffix;
+:class:`RunFrames` renders a run as it goes (its ``on_step``) into an MP4 and GIF frames.
 """
 
 from __future__ import annotations
@@ -13,9 +14,23 @@ import numpy as np
 
 from spherify.errors import MissingExtraError
 
-from .render import RenderError, write_gif
+from .render import Renderer, RenderError, write_gif
 
-__all__ = ["Mp4Writer", "write_mp4", "write_video", "ffmpeg_exe"]
+__all__ = [
+    "FPS",
+    "GIF_WIDTH",
+    "Mp4Writer",
+    "RunFrames",
+    "ffmpeg_exe",
+    "gif_frame",
+    "write_mp4",
+    "write_video",
+]
+
+#: Frames per second of simulated time of a run's video (``spherify demo``, sweeps).
+FPS = 12.5
+#: Width (px) of a run's GIF.
+GIF_WIDTH = 400
 
 
 def ffmpeg_exe() -> str:
@@ -115,3 +130,49 @@ def write_video(path, frames, fps: float = 25.0) -> Path:
     if suffix == ".mp4":
         return write_mp4(path, frames, fps)
     raise ValueError(f"path must end in .gif or .mp4, got {str(path)!r}")
+
+
+class RunFrames:
+    """A run's ``on_step`` that renders every ``every``-th control period (``size`` (w, h)
+    px, ``camera`` a camera name or (azimuth, elevation, distance)): streams it into
+    ``mp4`` (a path or None) at :data:`FPS` and keeps a copy ``GIF_WIDTH`` pixels wide for
+    a GIF (``gif``); gives up, with the reason in :attr:`problem`, where headless GL is
+    missing."""
+
+    def __init__(self, every: int, size, camera, mp4, gif: bool):
+        self.every, self.size, self.camera, self.gif = every, size, camera, gif
+        self.mp4 = None if mp4 is None else Mp4Writer(mp4, fps=FPS)
+        self.gif_frames, self.problem, self._renderer, self._k = [], None, None, 0
+
+    def __call__(self, plant) -> None:
+        self._k += 1
+        if self.problem is not None or self._k % self.every:
+            return
+        if self._renderer is None:
+            try:
+                self._renderer = Renderer(plant.model, *self.size, camera=self.camera)
+            except RenderError as exc:
+                self.problem = str(exc)
+                return
+        frame = self._renderer.render(plant.data)
+        if self.mp4 is not None:
+            self.mp4.append(frame)
+        if self.gif:
+            self.gif_frames.append(gif_frame(frame))
+
+    def close(self) -> list:
+        """Finish the files; returns those written."""
+        if self._renderer is not None:
+            self._renderer.close()
+        return [] if self.mp4 is None or self.mp4.frames == 0 else [self.mp4.close()]
+
+
+def gif_frame(frame) -> np.ndarray:
+    """``frame`` scaled to ``GIF_WIDTH`` pixels wide (the GIF stays small)."""
+    from PIL import Image
+
+    height, width = frame.shape[:2]
+    if width == GIF_WIDTH:
+        return frame
+    size = (GIF_WIDTH, max(1, round(height * GIF_WIDTH / width)))
+    return np.asarray(Image.fromarray(frame).resize(size, Image.Resampling.LANCZOS))

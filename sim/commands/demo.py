@@ -10,10 +10,10 @@ import time
 
 from spherify.sim.plots import plot_run
 from spherify.sim.recording import Recorder, save
-from spherify.sim.render import Renderer, RenderError, write_gif
+from spherify.sim.render import write_gif
 from spherify.sim.scenarios.pick_place import run_pick_place
 from spherify.sim.scene import CAMERA
-from spherify.sim.video import Mp4Writer
+from spherify.sim.video import FPS, RunFrames
 
 from .common import add_output, add_plant, add_robot, output_dir, robot_named, write_json
 from .pick_place import format_table, summarize
@@ -22,8 +22,6 @@ from .view import add_view_options, serve
 __all__ = ["HELP", "add_arguments", "run"]
 
 HELP = "Run a short pick-and-place cell with our controller; table, plots, MP4, GIF, replay."
-_FPS = 12.5  # frames per second of simulated time, in the MP4 and the GIF
-_GIF_WIDTH = 400
 
 
 def camera_spec(text: str):
@@ -51,51 +49,6 @@ def size_spec(text: str) -> tuple[int, int]:
     if width < 16 or height < 16:
         raise argparse.ArgumentTypeError(f"WxH must be at least 16x16, got {text!r}")
     return width, height
-
-
-class _Frames:
-    """Renders every ``every``-th control period: streams it into ``mp4`` (a path or None)
-    and keeps a copy ``_GIF_WIDTH`` pixels wide for the GIF (``gif``); gives up, with the
-    reason in :attr:`problem`, where headless GL is missing."""
-
-    def __init__(self, every: int, size, camera, mp4, gif: bool):
-        self.every, self.size, self.camera, self.gif = every, size, camera, gif
-        self.mp4 = None if mp4 is None else Mp4Writer(mp4, fps=_FPS)
-        self.gif_frames, self.problem, self._renderer, self._k = [], None, None, 0
-
-    def __call__(self, plant) -> None:
-        self._k += 1
-        if self.problem is not None or self._k % self.every:
-            return
-        if self._renderer is None:
-            try:
-                self._renderer = Renderer(plant.model, *self.size, camera=self.camera)
-            except RenderError as exc:
-                self.problem = str(exc)
-                return
-        frame = self._renderer.render(plant.data)
-        if self.mp4 is not None:
-            self.mp4.append(frame)
-        if self.gif:
-            self.gif_frames.append(_gif_frame(frame))
-
-    def close(self) -> list:
-        """Finish the files; returns those written."""
-        if self._renderer is not None:
-            self._renderer.close()
-        return [] if self.mp4 is None or self.mp4.frames == 0 else [self.mp4.close()]
-
-
-def _gif_frame(frame):
-    """``frame`` scaled to ``_GIF_WIDTH`` pixels wide (the GIF stays small)."""
-    import numpy as np
-    from PIL import Image
-
-    height, width = frame.shape[:2]
-    if width == _GIF_WIDTH:
-        return frame
-    size = (_GIF_WIDTH, max(1, round(height * _GIF_WIDTH / width)))
-    return np.asarray(Image.fromarray(frame).resize(size, Image.Resampling.LANCZOS))
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -164,11 +117,11 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--objects must be in 1..4, got {args.objects}")
     out = output_dir(args.out)
     robot = robot_named(args.robot)
-    every = round(1.0 / (_FPS * 0.002))  # control periods of the plant (dt 2 ms) per frame
+    every = round(1.0 / (FPS * 0.002))  # control periods of the plant (dt 2 ms) per frame
     mp4 = None if args.no_video else out / "pick_place.mp4"
     frames = None
     if mp4 is not None or not args.no_gif:
-        frames = _Frames(every, args.size, args.camera, mp4, gif=not args.no_gif)
+        frames = RunFrames(every, args.size, args.camera, mp4, gif=not args.no_gif)
     recorder = Recorder()
     live = _LiveViewer(every) if args.view and _has_display() else None
     t0 = time.perf_counter()
@@ -196,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
     if frames is not None:
         files += frames.close()
         if frames.gif_frames:
-            files.append(write_gif(out / "pick_place.gif", frames.gif_frames, fps=_FPS))
+            files.append(write_gif(out / "pick_place.gif", frames.gif_frames, fps=FPS))
         if frames.problem:
             note = f"no MP4 or GIF: {frames.problem}"
     files.append(out / "demo.json")

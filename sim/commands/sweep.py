@@ -50,16 +50,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--resume", action="store_true", help="skip the runs already in DIR/results.jsonl"
     )
+    parser.add_argument(
+        "--videos",
+        type=int,
+        default=0,
+        metavar="K",
+        help="render the MP4 of the first K seeds of every group into DIR/videos (default 0)",
+    )
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise ValueError(f"--jobs must be at least 1, got {args.jobs}")
+    if args.videos < 0:
+        raise ValueError(f"--videos must be at least 0, got {args.videos}")
     spec = load_spec(args.spec)
     executor = make_executor(args.executor, args.jobs, args.address)
     out = output_dir(args.out)
-    run_sweep(spec, out, executor, resume=args.resume, progress=not args.json)
+    run_sweep(spec, out, executor, resume=args.resume, progress=not args.json, videos=args.videos)
     report = build_report(out)
     if args.json:
         print(write_json({"runs": report.runs, "errors": report.errors, "cells": report.cells}))

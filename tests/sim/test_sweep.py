@@ -225,3 +225,34 @@ def test_ray_gives_the_local_executors_results(killed_and_resumed, tmp_path):
         ours = json.dumps(record["metrics"], sort_keys=True)
         assert ours == json.dumps(local[record["key"]]["metrics"], sort_keys=True)
     assert _lines(tmp_path / RESULTS) == records
+
+
+def test_videos_of_the_first_seeds_leave_the_metrics_unchanged(
+    killed_and_resumed, tmp_path, monkeypatch
+):
+    """``videos=1``: the first seed of each group gets its MP4 under DIR/videos, linked by
+    the report; rendering only reads the plant, so the metrics are the local sweep's bytes."""
+    import imageio_ffmpeg
+
+    from spherify.sim import sweep_run
+    from spherify.sim.report import build_report
+
+    monkeypatch.setattr(sweep_run, "VIDEO_SIZE", (96, 64))  # small frames: a quick test
+    _, local_dir, _ = killed_and_resumed
+    local = {r["key"]: r for r in _lines(local_dir / RESULTS)}
+    spec = _spec(SMALL_SPEC.replace("count = 3", "count = 2").replace('"mink"', ""))
+    records = run_sweep(spec, tmp_path, sweep_run.LocalExecutor(1), progress=False, videos=1)
+    assert len(records) == 2
+    first, second = sorted(records, key=lambda r: r["axes"]["seed"])
+    assert "video" not in second
+    video = tmp_path / first["video"]
+    if first["video"].startswith("none:"):
+        pytest.skip(f"no headless rendering here: {first['video']}")
+    reader = imageio_ffmpeg.read_frames(str(video))
+    meta = next(reader)
+    assert video.suffix == ".mp4" and meta["size"] == (96, 64) and sum(1 for _ in reader) > 10
+    for record in records:
+        ours = json.dumps(record["metrics"], sort_keys=True)
+        assert ours == json.dumps(local[record["key"]]["metrics"], sort_keys=True)
+    build_report(tmp_path)
+    assert first["video"] in (tmp_path / "report.html").read_text()
