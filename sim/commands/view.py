@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import time
 import webbrowser
 
@@ -35,6 +36,10 @@ def serve(recording, port: int, open_browser: bool) -> int:
 
     if not 0 <= port <= 65535:
         raise ValueError(f"--port must be in 0..65535, got {port}")
+    # Ctrl-C and SIGTERM stop the server, also where the shell started us with SIGINT
+    # ignored (a background job of a non-interactive shell), which Python then keeps.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    previous_term = signal.signal(signal.SIGTERM, signal.default_int_handler)
     viewer = RunViewer(recording, port=port)
     print(f"browser view of the run at {viewer.url} (Ctrl-C to stop)", flush=True)
     if open_browser:
@@ -46,6 +51,7 @@ def serve(recording, port: int, open_browser: bool) -> int:
         pass
     finally:
         viewer.close()
+        signal.signal(signal.SIGTERM, previous_term)
     return 0
 
 

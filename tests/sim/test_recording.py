@@ -178,7 +178,10 @@ def test_view_command_serves_the_recording_until_interrupted(recorded, tmp_path)
     argv = [sys.executable, "-c", code, "view", str(path), "--port", "0", "--no-browser"]
     out, err = tmp_path / "stdout.txt", tmp_path / "stderr.txt"
     with open(out, "w") as fo, open(err, "w") as fe:
-        proc = subprocess.Popen(argv, stdout=fo, stderr=fe, text=True)
+        # Started with SIGINT ignored, as a background job of a non-interactive shell is
+        # (CI): Ctrl-C must still stop it.
+        ignore_sigint = lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)  # noqa: E731
+        proc = subprocess.Popen(argv, stdout=fo, stderr=fe, text=True, preexec_fn=ignore_sigint)
     try:
         deadline = time.monotonic() + 120.0
         while "browser view of the run at" not in out.read_text():
