@@ -36,8 +36,11 @@ def make_compiled_step(ctl, hot_path: str = "auto"):
     from .step import CompiledStep, unsupported
 
     reason = unsupported(ctl)
-    if reason is not None:
-        if hot_path == "compiled":
-            raise ValueError(f"hot_path='compiled' is not available: {reason}")
-        return None
-    return CompiledStep(ctl)
+    if reason is None:
+        try:
+            return CompiledStep(ctl)
+        except OSError as exc:  # e.g. no writable cache directory for a generated kernel
+            reason = f"the compiled step could not be built ({exc})"
+    if hot_path == "compiled":
+        raise ValueError(f"hot_path='compiled' is not available: {reason}")
+    return None

@@ -347,6 +347,27 @@ def test_controller_suite_on_the_python_path():
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
 
 
+def test_unwritable_kernel_cache_falls_back_to_the_python_step(tmp_path):
+    """The Panda's generated kernel needs a cache directory: where it cannot be written, "auto"
+    runs the Python step and "compiled" says why (a new process: this one has the kernel)."""
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    code = (
+        "from spherify import controller, models\n"
+        "print(controller.SingularityAwareController(models.PANDA).hot_path)\n"
+        "try:\n"
+        "    controller.SingularityAwareController(models.PANDA, hot_path='compiled')\n"
+        "except ValueError as exc:\n"
+        "    print('ValueError', exc)\n"
+    )
+    env = dict(os.environ, SPHERIFY_CACHE_DIR=str(blocker / "cache"))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0] == "python"
+    assert lines[1].startswith("ValueError hot_path='compiled' is not available")
+
+
 def test_batch_controller_steps_every_arm_as_alone():
     """Five UR5e arms in one call: each arm's commands and status equal a Python
     controller's stepped alone (to 1e-12), over 300 steps from different starts; a bad
