@@ -53,12 +53,16 @@ class TcpTask:
         row-major, ``errors`` (TCP position error (m, 3 floats), rotation error (rad))."""
         p, R, J = self.kinematics.pose_jacobian(q)
         tp, tR, tw = goal
+        d, e, angle = self._pose_error(p, R, tp, tR)
+        return self._twist(d, self.unwind(e, angle, q, J), tw), J, (d, angle)
+
+    def _pose_error(self, p, R, tp, tR) -> tuple:
+        """``(d, e, angle)``: the position error ``tp - p`` (m, 3 floats), the rotation
+        vector ``e`` of ``R_target R^T`` (rad, 3 floats) and its angle ``|e|`` (rad)."""
         self._pack_18(self._rotations, 0, *tR, *R)
         e = rotation_vector(self._R_target.dot(self._RT).tolist())  # of R_target R^T
         d = (tp[0] - p[0], tp[1] - p[1], tp[2] - p[2])
-        angle = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-        errors = (d, angle)
-        return self._twist(d, self.unwind(e, angle, q, J), tw), J, errors
+        return d, e, math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
 
     def unwind(self, e: tuple, angle: float, q: list, J: list) -> tuple:
         """The rotation error to close (rad): ``e``, the shortest rotation, unless it would
@@ -119,10 +123,7 @@ class DecoupledTask(TcpTask):
     def evaluate(self, q: list, goal: tuple):
         p, R, J, B, z4 = self.kinematics.floats(q, True)
         tp, tR, tw = goal
-        self._pack_18(self._rotations, 0, *tR, *R)
-        e = rotation_vector(self._R_target.dot(self._RT).tolist())  # of R_target R^T
-        d = (tp[0] - p[0], tp[1] - p[1], tp[2] - p[2])
-        angle = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+        d, e, angle = self._pose_error(p, R, tp, tR)
         errors = (d, angle)
         e = self.unwind(e, angle, q, J)
         bx, by, bz = self.kinematics.decoupling_point(tp, tR, q[0], q[4], z4)
