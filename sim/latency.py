@@ -69,6 +69,12 @@ def _percentiles(us: np.ndarray) -> dict:
     return {f"p{p:g}": float(v) for p, v in zip(PERCENTILES, np.percentile(us, PERCENTILES))}
 
 
+def _p50_p99_us(ns: np.ndarray) -> dict:
+    """``{"p50", "p99"}`` in us of per-step times ``ns`` in ns (a phase breakdown's row)."""
+    p50, p99 = np.percentile(ns, (50, 99)) / 1e3
+    return {"p50": float(p50), "p99": float(p99)}
+
+
 def reference_path(robot: models.RobotParams, steps: int, dt: float) -> np.ndarray:
     """TCP poses (steps, 4, 4): a circle of radius 0.15 m at 0.5 Hz with a turning tool."""
     q0 = start_configuration(robot)
@@ -143,16 +149,9 @@ def run_latency_benchmark(
     rows = []
     for (name, _, obj), t, fb in zip(entries, times, fallbacks):
         us = t / 1e3
-        rows.append(
-            LatencyRow(
-                name,
-                float(np.percentile(us, 50)),
-                float(np.percentile(us, 99)),
-                float(us.max()),
-                fb + getattr(obj, "failures", 0),
-                _percentiles(us),
-            )
-        )
+        p = _percentiles(us)
+        failures = fb + getattr(obj, "failures", 0)
+        rows.append(LatencyRow(name, p["p50"], p["p99"], float(us.max()), failures, p))
     return rows
 
 
@@ -212,10 +211,7 @@ def phase_breakdown(
             for name, ns in acc.items():
                 per_step[name][k - warmup] = ns
     per_step["other"] = per_step["step"] - sum(per_step[name] for name in PYTHON_PHASES)
-    return {
-        name: {"p50": float(np.percentile(ns, 50)) / 1e3, "p99": float(np.percentile(ns, 99)) / 1e3}
-        for name, ns in per_step.items()
-    }
+    return {name: _p50_p99_us(ns) for name, ns in per_step.items()}
 
 
 #: The phases of the compiled step (controller.compiled.phases.Phases), in step order.
@@ -265,10 +261,7 @@ def compiled_phase_breakdown(
         if k >= warmup:
             ns[:, k - warmup] = np.diff(t)
     names = (*COMPILED_PHASES, "step")
-    out = {
-        name: {"p50": float(np.percentile(v, 50)) / 1e3, "p99": float(np.percentile(v, 99)) / 1e3}
-        for name, v in zip(names, ns)
-    }
+    out = {name: _p50_p99_us(v) for name, v in zip(names, ns)}
     return out  # no "other": each phase pays its own dispatch, so they add up to more
 
 
