@@ -97,12 +97,7 @@ def _pick(plant, name, mass_scale=1.0):
 def test_grasp_carry_release_puts_the_box_where_the_tcp_left_it():
     plant = sim.Plant.ur10e()
     box, q_above, yaw = _pick(plant, "box_medium")
-    assert plant.cup_distance(box.name) < plant.cell.tool.seal_distance
-    assert plant.grasp() == box.name and plant.holding == box.name
-    start = plant.object_pose(box.name)
-    _move(plant, q_above, 0.8)
-    lifted = plant.object_pose(box.name)
-    assert lifted[2, 3] - start[2, 3] == pytest.approx(0.15 - 0.001, abs=2e-3)  # carried
+    _grasp_and_lift(plant, box, q_above)
     # to the far side of the base (the base turns by pi at up to 2 rad/s), down on target_b
     target = plant.target_pose("target_b")
     place = _tool_down(target[0, 3], target[1, 3], target[2, 3] + box.size[2] + 0.001, yaw)
@@ -111,6 +106,17 @@ def test_grasp_carry_release_puts_the_box_where_the_tcp_left_it():
     q_over = _ik(plant, over, q_above)
     _move(plant, q_over, 3.0)
     _place_and_release(plant, box, _ik(plant, place, q_over), q_over, target)
+
+
+def _grasp_and_lift(plant, box, q_above):
+    """Grasp ``box`` with the cup touching its top, lift to ``q_above`` (0.15 m higher):
+    the box comes along."""
+    assert plant.cup_distance(box.name) < plant.cell.tool.seal_distance
+    assert plant.grasp() == box.name and plant.holding == box.name
+    start = plant.object_pose(box.name)
+    _move(plant, q_above, 0.8)
+    lifted = plant.object_pose(box.name)
+    assert lifted[2, 3] - start[2, 3] == pytest.approx(0.15 - 0.001, abs=2e-3)  # carried
 
 
 def _place_and_release(plant, box, q_place, q_over, target):
@@ -190,12 +196,7 @@ def test_panda_grasp_carry_release_puts_the_box_where_the_tcp_left_it():
     q_touch = _panda_ik(plant, _panda_tool_down(T[0, 3], T[1, 3], top + 0.001, yaw), q_above)
     plant.reset(q_above)
     _move(plant, q_touch, 1.0)
-    assert plant.cup_distance(box.name) < plant.cell.tool.seal_distance
-    assert plant.grasp() == box.name and plant.holding == box.name
-    start = plant.object_pose(box.name)
-    _move(plant, q_above, 0.8)
-    lifted = plant.object_pose(box.name)
-    assert lifted[2, 3] - start[2, 3] == pytest.approx(0.15 - 0.001, abs=2e-3)  # carried
+    _grasp_and_lift(plant, box, q_above)
     # to the far side (the base turns by 2.6 rad, within its +-2.9 rad), down on target_a
     target = plant.target_pose("target_a")
     place = _panda_tool_down(target[0, 3], target[1, 3], target[2, 3] + box.size[2] + 0.001, yaw)
