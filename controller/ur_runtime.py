@@ -21,6 +21,7 @@ __all__ = [
     "load_rtde",
     "raise_priority",
     "PerfCounterPacer",
+    "sleep_until",
     "StartupReport",
     "RunReport",
     "Period",
@@ -110,14 +111,18 @@ class PerfCounterPacer:
         return self.clock()
 
     def wait(self, t_start) -> None:
-        if not self.realtime:
-            return
-        deadline = t_start + self.dt
-        remaining = deadline - self.clock()
-        if remaining > 5e-4:
-            time.sleep(remaining - 4e-4)
-        while self.clock() < deadline:
-            pass
+        if self.realtime:
+            sleep_until(t_start + self.dt, self.clock)
+
+
+def sleep_until(deadline: float, clock=time.perf_counter) -> None:
+    """Wait until ``clock()`` reaches ``deadline`` (s): sleep to 0.4 ms before it (the OS
+    wakes late), then spin."""
+    remaining = deadline - clock()
+    if remaining > 5e-4:
+        time.sleep(remaining - 4e-4)
+    while clock() < deadline:
+        pass
 
 
 class _RTDEPacer:

@@ -41,6 +41,7 @@ from collections import Counter
 import numpy as np
 
 from spherify.controller.ur_job import matrix_to_pose, pose_to_matrix, wrist_line_start
+from spherify.controller.ur_runtime import sleep_until
 from spherify.models.dh import DHModel
 from spherify.models.robots import UR10E, RobotParams
 
@@ -290,15 +291,7 @@ class _FakePacer:
     def wait(self, t_start) -> None:
         self.ur.step()
         if self.ur.realtime:
-            _sleep_until(t_start + self.ur.dt)
-
-
-def _sleep_until(deadline: float) -> None:
-    remaining = deadline - time.perf_counter()
-    if remaining > 5e-4:
-        time.sleep(remaining - 4e-4)
-    while time.perf_counter() < deadline:
-        pass
+            sleep_until(t_start + self.ur.dt)
 
 
 class FakeReceive:
@@ -416,7 +409,7 @@ class FakeControl:
         ur._check("waitPeriod")
         ur.step()
         if ur.realtime:
-            _sleep_until(arg0.total_seconds() + ur.dt)
+            sleep_until(arg0.total_seconds() + ur.dt)
 
     def isProgramRunning(self) -> bool:  # noqa: N802
         self._ur._check("isProgramRunning")
