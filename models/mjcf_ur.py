@@ -27,6 +27,7 @@ from .mjcf_xml import (
     sub_element,
 )
 from .robots import RobotParams
+from .ros import ROS_FRAME_NAMES
 from .se3 import rot_x
 from .validation import as_pose
 
@@ -41,14 +42,7 @@ JOINT_NAMES = (
     "wrist_2_joint",
     "wrist_3_joint",
 )
-LINK_NAMES = (
-    "shoulder_link",
-    "upper_arm_link",
-    "forearm_link",
-    "wrist_1_link",
-    "wrist_2_link",
-    "wrist_3_link",
-)
+LINK_NAMES = ROS_FRAME_NAMES[1:-1]  # ur_description's links between base_link and tool0
 
 _D4_UR10E = 0.17415
 
