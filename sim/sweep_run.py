@@ -241,7 +241,7 @@ def _run_item(item) -> dict:
 def _video_paths(cells: list, out: Path, videos: int) -> list:
     """The MP4 path (str) of each cell among the first ``videos`` seeds of its group (the
     cells equal but for the seed), else None."""
-    if videos < 0 or isinstance(videos, bool) or not isinstance(videos, int):
+    if isinstance(videos, bool) or not isinstance(videos, int) or videos < 0:
         raise InvalidArgumentError(f"videos must be an integer >= 0, got {videos!r}")
     seen: dict = {}
     paths = []
