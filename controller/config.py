@@ -103,6 +103,12 @@ class ControllerConfig:
     ``tcp_offset``: 4x4 flange -> TCP transform. ``max_command_lead_rad``: how far (per
     joint, rad) the integrated command the barriers guard may lead the measured angles (a
     lagging plant's following error; at least the largest ``lag (s) * speed (rad/s)``).
+    ``task_lookahead_s`` (s): the pose task is evaluated at ``q + task_lookahead_s *
+    qd_prev``, where a lagging plant is heading along the last command, so that its
+    following error is not fed back a second time as a pose error; 0 (the default): at the
+    measured ``q``. About half the plant's following lag (a PD position servo without
+    velocity feed-forward lags ``kv / kp`` s; see docs/evaluation.md). The bounds and
+    barriers are not moved by it: they guard the measured ``q`` and the integrated command.
     """
 
     task: str = "tcp"
@@ -121,9 +127,11 @@ class ControllerConfig:
     max_jerk: float = 1000.0
     tcp_offset: tuple | None = None
     max_command_lead_rad: float = 0.3
+    task_lookahead_s: float = 0.0
 
     def __post_init__(self) -> None:
         _positive("max_command_lead_rad", self.max_command_lead_rad, allow_zero=True)
+        _positive("task_lookahead_s", self.task_lookahead_s, allow_zero=True)
         _choice("task", self.task, TASKS)
         _choice("solver", self.solver, SOLVERS)
         if not isinstance(self.qpsolvers_solver, str):

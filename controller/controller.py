@@ -129,7 +129,7 @@ class SingularityAwareController:
         self._q_min = tuple(v - _Q_TOL for v in robot.q_min)
         self._q_max = tuple(v + _Q_TOL for v in robot.q_max)
         self._posture_fixed = None if posture is None else self._check_q(posture, "posture")
-        self._max_lead = config.max_command_lead_rad
+        self._max_lead, self._lookahead = config.max_command_lead_rad, config.task_lookahead_s
         self._brake_H, self._zeros = np.eye(n), np.zeros(n)
         self._events: list = []
         self._smoother = (
@@ -292,9 +292,8 @@ class SingularityAwareController:
         )
 
     def _seed(self, qd_measured) -> None:
-        """On the first step after a reset, the measured joint speeds, clipped into the speed
-        limits (event "qd_measured_clipped"), become the previous command of the
-        acceleration bound."""
+        """After a reset, the measured joint speeds clipped into the speed limits (event
+        "qd_measured_clipped") become the previous command of the acceleration bound."""
         if qd_measured is not None:
             qd_meas = self._check_vec(qd_measured, "qd_measured")
             if not self._seeded:
@@ -304,7 +303,6 @@ class SingularityAwareController:
                 self._qd_prev = clipped
         self._seeded = True
 
-    # -- the control step ----------------------------------------------------------------
     def step(self, q, target, qd_measured=None, twist=None) -> np.ndarray:
         """Joint velocity command (n,) rad/s for the next period.
 
@@ -337,7 +335,9 @@ class SingularityAwareController:
             self._finish(q, qd, lo, hi, code, None, False, ())
             return np.array(qd)
 
-        neg_v, J, errors = self.task.evaluate(q, goal)
+        la = self._lookahead  # the task where a lagging plant heads (config.task_lookahead_s)
+        q_task = q if la == 0.0 else [x + la * v for x, v in zip(q, qd_prev)]
+        neg_v, J, errors = self.task.evaluate(q_task, goal)
         if self.task.unwinding:
             self._events.append("unwinding")
         H, f = self._objective(J, neg_v, q)

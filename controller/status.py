@@ -36,7 +36,8 @@ class ControllerStatus:
     "acceleration", "joint_limit"). ``active_barriers``: singularity barriers at their bound
     ("elbow", "wrist", "shoulder", "q2_model"). ``inside``: barriers whose threshold the
     state is within. ``position_error_m``, ``rotation_error_rad``: TCP error before the
-    step. ``events``: what the step had to handle ("qd_measured_clipped", "solver_error",
+    step (at the task's q: ahead along the last command with ``task_lookahead_s``).
+    ``events``: what the step had to handle ("qd_measured_clipped", "solver_error",
     "solver_malformed", "escape_relaxed_<alpha>", "brake_qp", "brake_scaled",
     "unwinding"). ``margins``: the distance (rad or m) to every singular set of the arm's family, by
     name (:class:`models.singular_sets.SingularSet`).

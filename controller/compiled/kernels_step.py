@@ -230,8 +230,13 @@ def step_kernel(q_in, T, tw, has_tw, qdm, has_qdm, S, P, JP, SP, O, W, qp_f, qp_
         qd_prev[:] = qd
         return qd
     J, p, R, B, z4 = kinematics_views(W, n)
-    kinematics(q, P, P[L.P_DECOUPLED] != 0.0, p, R, J, B, z4)
-    angle, d, unwinding = _task(q, T, tw, has_tw, flags, P, W, n)
+    qt = q  # the task's q: where a lagging plant is heading (config.task_lookahead_s)
+    if P[L.P_LOOKAHEAD] != 0.0:
+        qt = np.empty(n)
+        for i in range(n):
+            qt[i] = q[i] + P[L.P_LOOKAHEAD] * qd_prev[i]
+    kinematics(qt, P, P[L.P_DECOUPLED] != 0.0, p, R, J, B, z4)
+    angle, d, unwinding = _task(qt, T, tw, has_tw, flags, P, W, n)
     if unwinding:
         events |= 1 << L.EV_UNWINDING
     at = 6 * n + 51

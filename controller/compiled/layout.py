@@ -13,7 +13,8 @@ P_FAIL_SOLVES = 16  # solves of each step reported failed (a test of the fallbac
 P_DH = 17  # 6 entries: a2, a3, d1, d4, d5, d6 of the tracking kinematics
 P_TOOL = 23  # 14 entries (kernels_ur.tool_array)
 P_POSTURE_GAIN, P_POSTURE_WEIGHT, P_HAS_POSTURE = 37, 38, 39  # the null-space task (n = 7)
-P_SIZE = 40
+P_LOOKAHEAD = 40  # config.task_lookahead_s: the task at q + lookahead * qd_prev
+P_SIZE = 41
 
 # JP rows.
 JP_Q_MIN_TOL, JP_Q_MAX_TOL, JP_Q_MIN, JP_Q_MAX = 0, 1, 2, 3

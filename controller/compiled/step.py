@@ -140,6 +140,7 @@ class CompiledStep:
         cfg, b, bounds, robot = ctl.config, ctl.barriers, ctl.bounds, ctl.robot
         P[L.P_DT], P[L.P_INV_DT], P[L.P_FAR] = ctl.dt, bounds.inv_dt, bounds.far
         P[L.P_MAX_LEAD], P[L.P_GAIN], P[L.P_BRAKE] = ctl._max_lead, b.gain, b._brake_fraction
+        P[L.P_LOOKAHEAD] = ctl._lookahead
         P[L.P_KP_POS], P[L.P_KP_ROT] = cfg.kp_pos, cfg.kp_rot
         P[L.P_V_MAX], P[L.P_W_MAX] = cfg.v_max, cfg.w_max
         P[L.P_RHO2], P[L.P_DAMPING] = cfg.rot_weight_m**2, cfg.damping

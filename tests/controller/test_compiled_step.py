@@ -106,6 +106,7 @@ def _random_config(rng, task, ur=True):
         speed_scale=float(rng.choice([1.0, rng.uniform(0.2, 1.0)])),
         kp_pos=float(rng.uniform(2.0, 20.0)),
         max_command_lead_rad=float(rng.choice([0.3, 0.0, 0.05])),
+        task_lookahead_s=float(rng.choice([0.0, 0.0, 0.05])),
     )
 
 

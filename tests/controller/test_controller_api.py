@@ -54,6 +54,8 @@ def test_constructor_rejects_bad_arguments(robot, kwargs, match):
         ({"kp_pos": -1.0}, "kp_pos"),
         ({"speed_scale": 0.0}, "speed_scale"),
         ({"tcp_offset": np.ones((4, 4))}, "tcp_offset"),
+        ({"task_lookahead_s": -0.05}, "task_lookahead_s"),
+        ({"task_lookahead_s": True}, "task_lookahead_s"),
     ],
 )
 def test_config_rejects_bad_values(kwargs, match):
@@ -246,3 +248,25 @@ def test_fuzz_never_inside_a_threshold(robot, data):
     assert np.isfinite(qds).all()
     assert_hard_limits(robot, qs, qds, qd0=qd0)
     assert_kept_out(robot, qs)
+
+
+@pytest.mark.parametrize("hot_path", ["compiled", "python"])
+def test_task_lookahead_evaluates_the_task_ahead_along_the_last_command(robot, hot_path):
+    """With ``task_lookahead_s`` the pose error the step reports is the target's error at
+    ``q + lookahead * qd_prev`` (checked with the DH forward kinematics); without it, at
+    ``q``. The first step (no previous command) looks nowhere ahead."""
+    q = nominal(robot)
+    target = fk(robot, q + 0.1)
+    for lookahead in (0.0, 0.05):
+        cfg = controller.ControllerConfig(task_lookahead_s=lookahead)
+        ctl = controller.SingularityAwareController(robot, DT, cfg, hot_path=hot_path)
+        qk = q.copy()
+        for _ in range(20):
+            qd_prev = ctl.last_command.copy()
+            qd = ctl.step(qk, target)
+            ahead = qk + lookahead * qd_prev
+            assert ctl.status.position_error_m == pytest.approx(
+                tcp_error(robot, ahead, target), abs=1e-12
+            )
+            qk = qk + 0.5 * qd * DT  # a plant that lags: half the command
+        assert np.abs(qd_prev).max() > 0.01
