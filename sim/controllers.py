@@ -41,19 +41,31 @@ def check_available(names, robot: RobotParams) -> None:
             )
 
 
-def make_controller(name: str, robot: RobotParams, dt: float, tcp_offset=None, options=None):
+#: Ours looks this fraction of the plant's following lag ahead (``task_lookahead_s``): on the
+#: position servo (lag kv/kp = 0.1 s) half of it placed 149 of 150 boxes of 50 cells, the
+#: whole lag flung carried boxes off the cup (the servo's own second-order motion).
+LOOKAHEAD_FRACTION = 0.5
+
+
+def make_controller(
+    name: str, robot: RobotParams, dt: float, tcp_offset=None, options=None, plant_lag_s=0.0
+):
     """A controller with ``step(q, target_pose, twist=None) -> qd`` and ``reset(qd0=None)``.
 
     Ours is :class:`controller.SingularityAwareController` for every robot (the task of the
     name; a redundant arm gets its posture task). ``tcp_offset`` (4, 4): flange -> TCP,
     given to every controller that tracks the TCP. ``options``: ControllerConfig fields for
     ours (``{"kp_pos": 5.0, "barriers": {"wrist_deg": 3.0}}``); the baselines take none.
+    ``plant_lag_s`` (s): the plant's following lag (:attr:`sim.Plant.following_lag_s`), which
+    ours is told as a user configures it for a robot: ``task_lookahead_s`` is
+    :data:`LOOKAHEAD_FRACTION` of it unless ``options`` set it.
     """
     (name,) = resolve_names([name])
     check_available([name], robot)
     if name.startswith("spherify-"):
         task = name.split("-", 1)[1]
         options = dict(options or {})
+        options.setdefault("task_lookahead_s", LOOKAHEAD_FRACTION * plant_lag_s)
         barriers = controller.BarrierConfig(**options.pop("barriers", {}))
         cfg = controller.ControllerConfig(
             task=task, tcp_offset=tcp_offset, barriers=barriers, **options

@@ -180,6 +180,16 @@ class Plant(PlantFrames, PlantObjects):
         self.home = home_configuration(robot)
         self.reset(self.home)
 
+    @property
+    def following_lag_s(self) -> float:
+        """The plant's nominal following lag (s): how far behind the integrated command the
+        true joints trail at a constant speed, ``kv / kp`` of the position servo (no velocity
+        feed-forward), plus the first-order lag and the command and measurement delays (their
+        periods times ``dt``); 0 for the ideal velocity servo."""
+        kind = self.kind
+        servo = kind.kv / kind.kp if self.servo == "position" else 0.0
+        return servo + kind.lag_s + (kind.command_delay + kind.measurement_delay) * self.dt
+
     @classmethod
     def ur10e(cls, scene: Cell | None = None, **kwargs) -> Plant:
         """The UR10e plant (keyword arguments of :class:`Plant`, e.g. ``kind``)."""

@@ -267,7 +267,7 @@ def run_path(
     elif kind is not None:
         raise ValueError("give plant or kind, not both")
     plant.set_tcp_offset(np.eye(4))
-    ctl = make_controller(controller_name, robot, plant.dt)
+    ctl = make_controller(controller_name, robot, plant.dt, plant_lag_s=plant.following_lag_s)
     plant.reset(path.q0)
     rec = RunRecorder(robot, plant.dt)
     rec.start(np.zeros(robot.dof))

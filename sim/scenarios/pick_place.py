@@ -251,7 +251,14 @@ def run_pick_place(
     kin = _kinematics(robot)
     q0 = kin.nearest(_grasp_pose((0.5 * robot.reach, 0.0), 0.0, 0.4), kin.facing(0.0))
     plant.reset(q0)
-    ctl = make_controller(controller, robot, plant.dt, tcp_offset=plant.tcp_offset, options=options)
+    ctl = make_controller(
+        controller,
+        robot,
+        plant.dt,
+        tcp_offset=plant.tcp_offset,
+        options=options,
+        plant_lag_s=plant.following_lag_s,
+    )
     rec = RunRecorder(robot, plant.dt)
     rec.start(np.zeros(robot.dof))
     fast, slow = _motion_limits(robot)

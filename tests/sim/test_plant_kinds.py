@@ -115,6 +115,20 @@ def test_position_servo_has_no_feed_forward_and_no_gravity_compensation():
     assert abs(pos.qd[0] - v) < 1e-3
 
 
+def test_following_lag_of_each_kind():
+    """What ours is told (sim.controllers.make_controller): kv / kp for the position servo,
+    plus the first-order lag and both delays in seconds; nothing for the ideal servo."""
+    lags = {
+        "velocity": 0.0,
+        "position": 0.1,
+        "position:kp=2000,kv=500": 0.25,
+        "lag:0.1,delay:2,noise:1e-3": 0.1 + 4 * 0.002,
+        "cmd_delay:3": 3 * 0.002,
+    }
+    for spec, lag in lags.items():
+        assert sim.Plant.ur10e(scene.empty_cell(), kind=spec).following_lag_s == pytest.approx(lag)
+
+
 def test_position_servo_torque_is_clamped_at_tau_max():
     pos = sim.Plant.ur10e(scene.empty_cell(), kind="position:kp=100000,kv=500")
     saturated, tau = False, 0.0
