@@ -183,11 +183,12 @@ class Plant(PlantFrames, PlantObjects):
     @property
     def following_lag_s(self) -> float:
         """The plant's nominal following lag (s): how far behind the integrated command the
-        true joints trail at a constant speed, ``kv / kp`` of the position servo (no velocity
-        feed-forward), plus the first-order lag and the command and measurement delays (their
-        periods times ``dt``); 0 for the ideal velocity servo."""
+        true joints trail at a constant speed, ``(kv + damping) / kp`` of a position servo
+        (no velocity feed-forward; the slowest joint's, from the model's actuators, a user's
+        MJCF too), plus the first-order lag and the command and measurement delays (their
+        periods times ``dt``); 0 for the velocity servos (feed-forward)."""
         kind = self.kind
-        servo = kind.kv / kind.kp if self.servo == "position" else 0.0
+        servo = self._drive.following_lag_s if self.servo == "position" else 0.0
         return servo + kind.lag_s + (kind.command_delay + kind.measurement_delay) * self.dt
 
     @classmethod

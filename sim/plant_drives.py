@@ -101,6 +101,17 @@ class PositionDrive(_Drive):
         self._gear = _gears(self.model, acts)
         self.q_cmd = np.zeros(plant.dof)
 
+    @property
+    def following_lag_s(self) -> float:
+        """The largest joint's lag (s) behind ``q_cmd`` at a constant speed: ``(kv + d /
+        gear^2) / kp`` of its actuator (``gainprm[0] = kp``, ``biasprm[2] = -kv``) and the
+        joint's damping ``d`` (the steady state of ``gear kp (q_cmd - q) = (gear kv + d /
+        gear) qd``)."""
+        m, joints = self.model, self.model.actuator_trnid[self._acts, 0]
+        kp, kv = m.actuator_gainprm[self._acts, 0], -m.actuator_biasprm[self._acts, 2]
+        damping = m.dof_damping[m.jnt_dofadr[joints]]
+        return float(np.max((kv + damping / self._gear**2) / kp))
+
     def reset(self, q0, u0) -> None:  # noqa: ARG002
         self.q_cmd = np.array(q0, dtype=float)
         self.data.ctrl[self._acts] = self._gear * self.q_cmd

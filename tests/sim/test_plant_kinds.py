@@ -116,17 +116,23 @@ def test_position_servo_has_no_feed_forward_and_no_gravity_compensation():
 
 
 def test_following_lag_of_each_kind():
-    """What ours is told (sim.controllers.make_controller): kv / kp for the position servo,
-    plus the first-order lag and both delays in seconds; nothing for the ideal servo."""
+    """What ours is told (sim.controllers.make_controller): the position servo's lag as
+    measured at a constant speed on the pan joint (the slowest joint's), plus the
+    first-order lag and both delays in seconds; nothing for the velocity servo."""
     lags = {
         "velocity": 0.0,
-        "position": 0.1,
-        "position:kp=2000,kv=500": 0.25,
         "lag:0.1,delay:2,noise:1e-3": 0.1 + 4 * 0.002,
         "cmd_delay:3": 3 * 0.002,
     }
     for spec, lag in lags.items():
         assert sim.Plant.ur10e(scene.empty_cell(), kind=spec).following_lag_s == pytest.approx(lag)
+    for kp, kv in ((5000.0, 500.0), (2000.0, 500.0)):
+        pos = sim.Plant.ur10e(scene.empty_cell(), kind=f"position:kp={kp:g},kv={kv:g}")
+        v = 0.5
+        _run(pos, v * PAN, 750)  # 1.5 s at 0.5 rad/s
+        measured = (pos.home[0] + v * 1.5 - pos.q[0]) / v
+        assert pos.following_lag_s == pytest.approx(measured, rel=0.02)
+        assert kv / kp <= pos.following_lag_s < 1.05 * kv / kp
 
 
 def test_position_servo_torque_is_clamped_at_tau_max():
@@ -273,6 +279,10 @@ def test_from_mjcf_drives_the_models_own_actuators(actuator):
     _run(plant, 0.5 * PAN, 250)  # 0.5 s at 0.5 rad/s on the pan joint
     lag = 0.05 if actuator == "position" else 0.0  # kv v / kp, no feed-forward
     assert plant.q[0] - q0[0] == pytest.approx(0.25 - lag, abs=0.005)
+    # The lag ours is told: from the file's own gains, (kv + damping 2) / kp of the slowest
+    # joint (kv / kp = 0.1 s on every joint of this file), plus the one period of delay.
+    servo_lag = 0.1 + 2.0 / 2000.0 if lag else 0.0
+    assert plant.following_lag_s == pytest.approx(servo_lag + plant.dt)
     if actuator == "motor":  # the PD with gravity compensation holds the other joints
         assert np.abs(plant.q[1:] - q0[1:]).max() < 1e-3
     plant.reset(plant.home)
