@@ -18,6 +18,7 @@ import threading
 
 import numpy as np
 
+from spherify.controller.config import ControllerConfig
 from spherify.controller.ur_loop import (
     STATES,
     URLoop,
@@ -52,6 +53,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--tcp", metavar="X,Y,Z,RX,RY,RZ", help="the TCP offset (UR pose; default the flange)"
     )
+    parser.add_argument(
+        "--lookahead",
+        type=float,
+        metavar="S",
+        help="the task's lookahead along the last command (ControllerConfig.task_lookahead_s; "
+        "about half the robot's following lag; --fake: half the plant's by default)",
+    )
     parser.add_argument("--fk-tol-mm", type=float, default=2.0, help="start-up FK threshold")
     parser.add_argument("--fk-tol-deg", type=float, default=0.5, help="start-up FK threshold")
     parser.add_argument("--max-overruns", type=int, default=10, help="overruns in a row that stop")
@@ -83,14 +91,20 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("--duration repeats the wrist line; it does not apply to --poses")
     if args.plant and not args.fake:
         raise CliError("--plant is for --fake")
+    if args.lookahead is not None and not 0.0 <= args.lookahead < 1.0:
+        raise CliError(f"--lookahead must be in [0, 1) s, got {args.lookahead}")
     robot = ROBOTS[args.robot]
     tcp = _tcp(args.tcp)
+    lookahead = args.lookahead
     if args.fake:
+        from spherify.sim.controllers import LOOKAHEAD_FRACTION
         from spherify.sim.fake_ur import FakeUR
 
         rtde = FakeUR(robot, kind=args.plant, tcp_offset=tcp, realtime=args.realtime,
                       record_calls=False)  # fmt: skip
         host, priority = "fake", args.rt_priority
+        if lookahead is None:
+            lookahead = LOOKAHEAD_FRACTION * rtde.plant.following_lag_s
     else:
         try:
             rtde = load_rtde()
@@ -110,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
         max_overruns=args.max_overruns,
         rt_priority=priority,
         rtde=rtde,
+        config=ControllerConfig(task_lookahead_s=lookahead or 0.0),
     )
     previous = {}
     if threading.current_thread() is threading.main_thread():

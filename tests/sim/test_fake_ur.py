@@ -139,11 +139,25 @@ def test_cli_errors(capsys):
     assert main(["ur", "--host", "192.0.2.1", "--plant", "velocity"]) == 2  # never connects
 
 
-def test_cli_plant_kind():
-    kinds = pytest.importorskip("spherify.sim.plant_kinds")
-    from spherify.sim import Plant
+def test_cli_plant_kind(capsys, monkeypatch):
+    """On --fake the loop's controller is told half the plant's following lag unless
+    --lookahead says otherwise."""
+    from spherify.controller import ur_command
 
-    if "kind" not in inspect.signature(Plant.from_robot).parameters:
-        pytest.skip("Plant.from_robot has no kind yet")
-    assert kinds.parse_plant("lag:0.02")
+    seen = []
+    real = ur_command.URLoop
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs["config"].task_lookahead_s)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ur_command, "URLoop", spy)
     assert main(["ur", "--fake", "--plant", "lag:0.02", "--duration", "2"]) == 0
+    assert main(["ur", "--fake", "--plant", "position", "--duration", "2", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert report["state"] == "done"
+    assert main(["ur", "--fake", "--lookahead", "0.01", "--duration", "1"]) == 0
+    assert seen[0] == pytest.approx(0.01) and seen[1] == pytest.approx(0.05, rel=0.05)
+    assert seen[2] == 0.01
+    assert main(["ur", "--fake", "--lookahead", "-1"]) == 2
+    assert "--lookahead" in capsys.readouterr().err
