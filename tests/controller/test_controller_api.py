@@ -250,7 +250,7 @@ def test_fuzz_never_inside_a_threshold(robot, data):
     assert_kept_out(robot, qs)
 
 
-@pytest.mark.parametrize("hot_path", ["compiled", "python"])
+@pytest.mark.parametrize("hot_path", ["auto", "python"])  # auto: compiled where numba is
 def test_task_lookahead_evaluates_the_task_ahead_along_the_last_command(robot, hot_path):
     """With ``task_lookahead_s`` the pose error the step reports is the target's error at
     ``q + lookahead * qd_prev`` (checked with the DH forward kinematics); without it, at

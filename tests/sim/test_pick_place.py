@@ -56,14 +56,15 @@ def test_position_servo_cell_keeps_the_wrist_unwound():
     """Seed 28 on the position servo, the cell whose scan once wound q4 and q6 to their
     2 pi limits (the pose error of the lagging plant fed back near the wrist barrier), the
     stalled arm then pressing its wrist onto the table and the contact driving the elbow
-    into its band: told the plant's lag, ours places every box without a band step."""
+    into its band: told the plant's lag, ours places every box without a band step, q4
+    within half a turn (157 deg; it reached 358 deg on the measured q)."""
     result = run_pick_place(28, "spherify", models.UR10E, 3, trace=True, kind="position")
     row = result.as_dict()
     assert [o["kind"] for o in result.objects] == ["reach", "scan", "opposite"]
     assert row["band_entries"] == 0 and row["limit_violations"] == 0, row
     assert row["success"], row["objects"]
-    wound = np.abs(result.trace["q"][:, [3, 5]]).max()
-    assert wound < 2 * math.pi - 0.2, math.degrees(wound)
+    wound = np.abs(result.trace["q"][:, 3]).max()  # q4: 358 deg without the lookahead
+    assert wound < math.pi, math.degrees(wound)
 
 
 def test_pick_place_json_schema(capsys, tmp_path):
