@@ -232,7 +232,7 @@ def step_kernel(q_in, T, tw, has_tw, qdm, has_qdm, S, P, JP, SP, O, W, qp_f, qp_
     J, p, R, B, z4 = kinematics_views(W, n)
     qt = q  # the task's q: where a lagging plant is heading (config.task_lookahead_s)
     if P[L.P_LOOKAHEAD] != 0.0:
-        qt = np.empty(n)
+        qt = W[W.shape[0] - n :]
         for i in range(n):
             qt[i] = q[i] + P[L.P_LOOKAHEAD] * qd_prev[i]
     kinematics(qt, P, P[L.P_DECOUPLED] != 0.0, p, R, J, B, z4)
@@ -240,7 +240,7 @@ def step_kernel(q_in, T, tw, has_tw, qdm, has_qdm, S, P, JP, SP, O, W, qp_f, qp_
     if unwinding:
         events |= 1 << L.EV_UNWINDING
     at = 6 * n + 51
-    WJ = W[at + 4 * n + 4 * ms + n * (n + 1) :]
+    WJ = W[at + 4 * n + 4 * ms + n * (n + 1) : W.shape[0] - n]
     objective(W[: 6 * n], W[6 * n : 6 * n + 6], P, H, f, WJ)
     if P[L.P_HAS_POSTURE] != 0.0 and P[L.P_POSTURE_WEIGHT] > 0.0:
         systems = S[3 * n + 2 * ms + L.FLAGS :].reshape((2, n, n))

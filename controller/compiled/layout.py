@@ -68,5 +68,5 @@ def state_size(n: int, m: int) -> int:
 
 
 def scratch_size(n: int, m: int) -> int:
-    """Length of the scratch ``W``."""
-    return 6 * n + 51 + 4 * n + 4 * m + n * (n + 1) + 6 * n
+    """Length of the scratch ``W`` (its last n: the task's q under a lookahead)."""
+    return 6 * n + 51 + 4 * n + 4 * m + n * (n + 1) + 6 * n + n

@@ -42,7 +42,7 @@ def _task_phase(q, T, S, P, W, ms):
 def _objective_phase(P, W, qp_f, n, m, ms):
     H, f = qp_views(qp_f, n, m)[:2]
     at = 6 * n + 51
-    objective(W[: 6 * n], W[6 * n : 6 * n + 6], P, H, f, W[at + 4 * n + 4 * ms + n * (n + 1) :])
+    objective(W[: 6 * n], W[6 * n : 6 * n + 6], P, H, f, W[at + 4 * n + 4 * ms + n * (n + 1) : -n])
 
 
 @jit
