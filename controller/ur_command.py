@@ -97,14 +97,14 @@ def run(args: argparse.Namespace) -> int:
     tcp = _tcp(args.tcp)
     lookahead = args.lookahead
     if args.fake:
-        from spherify.sim.controllers import LOOKAHEAD_FRACTION
+        from spherify.sim.controllers import task_lookahead
         from spherify.sim.fake_ur import FakeUR
 
         rtde = FakeUR(robot, kind=args.plant, tcp_offset=tcp, realtime=args.realtime,
                       record_calls=False)  # fmt: skip
         host, priority = "fake", args.rt_priority
         if lookahead is None:
-            lookahead = LOOKAHEAD_FRACTION * rtde.plant.following_lag_s
+            lookahead = task_lookahead(rtde.plant)
     else:
         try:
             rtde = load_rtde()

@@ -47,8 +47,14 @@ def check_available(names, robot: RobotParams) -> None:
 LOOKAHEAD_FRACTION = 0.5
 
 
+def task_lookahead(plant) -> float:
+    """Ours' ``task_lookahead_s`` (s) on ``plant``: :data:`LOOKAHEAD_FRACTION` of its
+    following lag (:attr:`sim.Plant.following_lag_s`), as a user configures it for a robot."""
+    return LOOKAHEAD_FRACTION * plant.following_lag_s
+
+
 def make_controller(
-    name: str, robot: RobotParams, dt: float, tcp_offset=None, options=None, plant_lag_s=0.0
+    name: str, robot: RobotParams, dt: float, tcp_offset=None, options=None, lookahead=0.0
 ):
     """A controller with ``step(q, target_pose, twist=None) -> qd`` and ``reset(qd0=None)``.
 
@@ -56,16 +62,15 @@ def make_controller(
     name; a redundant arm gets its posture task). ``tcp_offset`` (4, 4): flange -> TCP,
     given to every controller that tracks the TCP. ``options``: ControllerConfig fields for
     ours (``{"kp_pos": 5.0, "barriers": {"wrist_deg": 3.0}}``); the baselines take none.
-    ``plant_lag_s`` (s): the plant's following lag (:attr:`sim.Plant.following_lag_s`), which
-    ours is told as a user configures it for a robot: ``task_lookahead_s`` is
-    :data:`LOOKAHEAD_FRACTION` of it unless ``options`` set it.
+    ``lookahead`` (s): ours' ``task_lookahead_s`` unless ``options`` set it (a plant's:
+    :func:`task_lookahead`).
     """
     (name,) = resolve_names([name])
     check_available([name], robot)
     if name.startswith("spherify-"):
         task = name.split("-", 1)[1]
         options = dict(options or {})
-        options.setdefault("task_lookahead_s", LOOKAHEAD_FRACTION * plant_lag_s)
+        options.setdefault("task_lookahead_s", lookahead)
         barriers = controller.BarrierConfig(**options.pop("barriers", {}))
         cfg = controller.ControllerConfig(
             task=task, tcp_offset=tcp_offset, barriers=barriers, **options

@@ -45,7 +45,7 @@ from scipy.optimize import brentq
 from spherify import models
 from spherify.models.robots import RobotParams
 
-from ..controllers import make_controller
+from ..controllers import make_controller, task_lookahead
 from ..metrics import RunRecorder
 from ..plant import Plant, plant_spec
 from ..scene import empty_cell
@@ -267,7 +267,7 @@ def run_path(
     elif kind is not None:
         raise ValueError("give plant or kind, not both")
     plant.set_tcp_offset(np.eye(4))
-    ctl = make_controller(controller_name, robot, plant.dt, plant_lag_s=plant.following_lag_s)
+    ctl = make_controller(controller_name, robot, plant.dt, lookahead=task_lookahead(plant))
     plant.reset(path.q0)
     rec = RunRecorder(robot, plant.dt)
     rec.start(np.zeros(robot.dof))

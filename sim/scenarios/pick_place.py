@@ -40,7 +40,7 @@ import numpy as np
 
 from spherify.models.robots import UR10E, RobotParams
 
-from ..controllers import make_controller, resolve_names
+from ..controllers import make_controller, resolve_names, task_lookahead
 from ..metrics import RunRecorder
 from ..plant import Plant
 from .cartesian_motion import CartesianLimits, CartesianMove
@@ -257,7 +257,7 @@ def run_pick_place(
         plant.dt,
         tcp_offset=plant.tcp_offset,
         options=options,
-        plant_lag_s=plant.following_lag_s,
+        lookahead=task_lookahead(plant),
     )
     rec = RunRecorder(robot, plant.dt)
     rec.start(np.zeros(robot.dof))
